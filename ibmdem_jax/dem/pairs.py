@@ -3,11 +3,21 @@
 Both use one layout, a *flat half list*: ``idx`` (2, P) int32, column p
 holding the pair (i, j) = (idx[0, p], idx[1, p]) once, both entries the
 sentinel N in unused slots; columns are grouped by the owner i in ascending
-order (the owner is the lower index for all pairs and the particle whose
-half stencil holds the other for a cell list, so a rebuild may flip a pair:
-its history, odd under i <-> j, then changes sign). The tangential history
+order (the owner is the lower index for all pairs and for a full-stencil
+cell list, and the particle whose half stencil holds the other for a
+half-stencil cell list, so a rebuild may flip a pair: its history, odd
+under i <-> j, then changes sign). The tangential history
 (d, P) lives in the same slots. Forces are accumulated onto both particles
 with one scatter-add per term.
+
+The cell list scans, for each particle, the cells at offsets in {-1, 0, 1}^d
+from its own. With >= 3 cells on every periodic axis these are distinct
+cells and a half stencil finds each pair once; a periodic axis with 1 or 2
+cells holds only the distinct offsets {0} or {0, 1} (the others are the
+same cells again), and then the full stencil of distinct offsets is scanned
+with the filter j > i. Either way every pair within reach is a candidate
+exactly once. The minimum image (one image per pair) needs every periodic
+box length >= 2 (2 R_max + lubrication cut-off).
 
 The cell list has a fixed pair capacity P and cell capacity C (changing them
 recompiles); P is about ``margin`` x the real pairs (no per-particle padding).
@@ -68,19 +78,34 @@ def all_pairs_list(pos) -> PairList:
     )
 
 
-def _half_offsets(d):
-    """The 0 offset first, then the (3^d - 1)/2 offsets lexicographically > 0."""
-    offs = [o for o in itertools.product((-1, 0, 1), repeat=d) if o > (0,) * d]
-    return np.array([(0,) * d] + offs, np.int32)
+def _stencil(grid, periodic):
+    """Neighbour-cell offsets (S, d) int32 and whether they form a half stencil.
+
+    Half stencil (every periodic axis has >= 3 cells): the 0 offset first,
+    then the (3^d - 1)/2 offsets lexicographically > 0; partners in the own
+    cell need j > i. Otherwise the full stencil of distinct offsets: per axis
+    {-1, 0, 1}, or on a periodic axis of g < 3 cells {0} (g = 1) or {0, 1}
+    (g = 2), whose other offsets wrap onto the same cells; every partner
+    needs j > i.
+    """
+    d = len(grid)
+    if all(g >= 3 for g, p in zip(grid, periodic) if p):
+        offs = [o for o in itertools.product((-1, 0, 1), repeat=d) if o > (0,) * d]
+        return np.array([(0,) * d] + offs, np.int32).reshape(-1, d), True
+    axes = [tuple(range(g)) if p and g < 3 else (-1, 0, 1) for g, p in zip(grid, periodic)]
+    return np.array(list(itertools.product(*axes)), np.int32).reshape(-1, d), False
 
 
 def build_cell_list(pos, radius, space: Space, plist: PairList) -> PairList:
     """Rebuild ``plist`` (same capacities) at ``pos``; jit-compatible.
 
-    Each particle i scans its own cell (partners j > i) and the half stencil
-    of (3^d - 1)/2 neighbour cells, so every pair is a candidate exactly once
-    (periodic axes have >= 3 cells); N (3^d + 1)/2 C candidates in all. Kept
-    pairs (|r| < R_i + R_j + pad) are compacted into the P slots in order.
+    Each particle i scans the S cells of its stencil (``_stencil``): its own
+    cell (partners j > i) and the half stencil of (3^d - 1)/2 neighbour
+    cells, or, with a periodic axis of fewer than 3 cells, the full stencil
+    of distinct cells (partners j > i); every pair is a candidate exactly
+    once, N S C candidates in all. Kept pairs (|r| < R_i + R_j + pad, r the
+    minimum image) are compacted into the P slots in order, so columns are
+    grouped by ascending owner i.
     """
     n, d = pos.shape
     grid = np.array(plist.grid, np.int32)
@@ -99,12 +124,13 @@ def build_cell_list(pos, radius, space: Space, plist: PairList) -> PairList:
     count = jnp.searchsorted(scid, ar, side="right").astype(jnp.int32) - start
     slot = jnp.arange(cap, dtype=jnp.int32)
     members = jnp.where(slot < count[:, None], order[jnp.clip(start[:, None] + slot, 0, n - 1)], n)
-    nc = c[:, None, :] + _half_offsets(d)[None]
+    offsets, half = _stencil(plist.grid, space.periodic)
+    nc = c[:, None, :] + offsets[None]
     ok = jnp.all(per | ((nc >= 0) & (nc < grid)), -1)
     ncid = jnp.sum(jnp.mod(nc, grid) * strides, -1)
     cand = jnp.where(ok[..., None], members[ncid], n).reshape(n, -1)  # (N, S C)
     i = jnp.arange(n, dtype=jnp.int32)[:, None]
-    own_cell = jnp.arange(cand.shape[1]) < cap
+    own_cell = jnp.arange(cand.shape[1]) < (cap if half else cand.shape[1])
     js = jnp.minimum(cand, n - 1)
     r2 = jnp.zeros(cand.shape, pos.dtype)
     for a in range(d):  # component-wise: much faster on CPU than a trailing axis
@@ -210,22 +236,29 @@ def neighbor_list_spec(
     cell slots C at ``pos``, pair slots P at ``pos`` or in a uniform random
     packing of the same density, whichever is larger (pass ``capacity`` for
     a tighter list; an overflow is flagged, never silent).
+
+    Every periodic box length L_a must be >= 2 (2 R_max + ``lub_cut``), twice
+    the largest interaction reach, so that a pair interacts through one image
+    only (the minimum image); a smaller box is refused. The cell grid has
+    floor(L_a / (2 R_max + pad)) >= 1 cells per axis, pad = skin + ``lub_cut``.
     """
     check_choice("pairs.strategy", strategy, ("all", "cell"))
+    rmax = float(np.max(np.asarray(radius)))
+    box = np.asarray(space.box, float)
+    reach = 2.0 * rmax + float(lub_cut)
+    for ax, p in enumerate(space.periodic):
+        if p and box[ax] < 2.0 * reach:
+            raise ValueError(
+                f"space.box[{ax}] = {box[ax]:g} m on a periodic axis is below twice the "
+                f"interaction reach 2 R_max + lub_cut = {reach:g} m; allowed >= {2.0 * reach:g} m "
+                "(minimum image)"
+            )
     if strategy == "all":
         return all_pairs_list(pos)
-    rmax = float(np.max(np.asarray(radius)))
     skin = 0.3 * rmax if skin is None else float(skin)
     check_range("pairs.skin", skin, 0.0, None, lo_open=True)
     pad = skin + float(lub_cut)
-    box = np.asarray(space.box, float)
     grid = tuple(int(g) for g in np.maximum(np.floor(box / (2 * rmax + pad)), 1))
-    for ax, (g, p) in enumerate(zip(grid, space.periodic)):
-        if p and g < 3:
-            raise ValueError(
-                f"space.box[{ax}] = {box[ax]:g} holds {g} cells of size {2 * rmax + pad:g} (< 3) "
-                "on a periodic axis; allowed >= 3 cells; use strategy='all'"
-            )
     n = np.shape(pos)[0]
     # host-side cell occupancy, then a probe build (its count does not depend on P)
     cellsz = box / np.array(grid)
