@@ -3,6 +3,9 @@
     ibmdem scenes
     ibmdem run SCENE [--set KEY=VALUE ...] [--out FILE.h5] [--summary FILE.json] [--quiet]
 
+``--out FILE.h5`` also writes the scene's figures as ``FILE_<name>.png``;
+the summary lists the ``effects`` the run composed.
+
 Exit codes: 0 success, 2 bad usage or bad parameter (message on stderr),
 3 the run stopped on a non-finite state.
 """
@@ -10,6 +13,7 @@ Exit codes: 0 success, 2 bad usage or bad parameter (message on stderr),
 from __future__ import annotations
 
 import argparse
+import pathlib
 import platform
 import sys
 import time
@@ -50,6 +54,7 @@ def _parse_sets(items: list[str]) -> dict:
 def cmd_scenes(args) -> int:
     for spec in registry.all_specs():
         print(f"{spec.name}: {spec.doc}")
+        print(f"    effects: {', '.join(spec.effect_names(spec.resolve()))}")
         for p in spec.params:
             print(f"    {p.describe()}")
         print()
@@ -91,7 +96,15 @@ def cmd_run(args) -> int:
         print(f"error: run stopped: {err}", file=sys.stderr)
         return 3
     vers = versions()
-    summary = summary_dict(spec.name, params, result, wall, device=_device(), versions=vers)
+    summary = summary_dict(
+        spec.name,
+        params,
+        result,
+        wall,
+        effects=spec.effect_names(params),
+        device=_device(),
+        versions=vers,
+    )
     if not args.quiet:
         for k, v in result.metrics.items():
             print(f"{k:>24s} = {v}")
@@ -102,6 +115,9 @@ def cmd_run(args) -> int:
         from .io.hdf5 import write_run
 
         write_run(args.out, spec.name, params, result, vers)
+        out = pathlib.Path(args.out)
+        for name, draw in result.figures.items():
+            draw(out.with_name(f"{out.stem}_{name}.png"))
     return 0
 
 

@@ -2,10 +2,19 @@
 
 A scene's pure ``step_fn(state) -> state`` is advanced in fixed-length jitted
 chunks (one compilation whatever the number of steps). Between chunks the host
-updates a tqdm progress bar. Inside a chunk every new state is checked for
-finiteness; the first non-finite state is *not* accepted, the last good state
-is kept, and :class:`~ibmdem_jax.core.results.SimulationError` names the step,
-the quantity (pytree path) and the index where it went wrong.
+updates a tqdm progress bar. Inside a chunk every new state is classified by a
+:class:`~ibmdem_jax.core.results.RESULTS` code: non-finite, or whatever the
+caller's ``status(state)`` reports (e.g. a neighbour-list overflow). The first
+state that is not ``successful`` is *not* accepted and the chunk stops there,
+keeping the last good state. On the host:
+
+- ``neighbor_overflow`` (or any code the caller's ``recover`` handles): the
+  last good state is handed to ``recover(good, bad)``, which returns it with
+  larger capacities (``bad`` holds the sizes needed), and the run goes on
+  from it, so the rejected step is re-run and nothing is dropped;
+- ``nonfinite``: :class:`~ibmdem_jax.core.results.SimulationError` names the
+  step, the quantity (pytree path) and the index where it went wrong, and
+  carries the last good state.
 
 For differentiation use the pure functions directly (``lax.scan`` over
 ``step_fn``); this driver is for running, recording and writing output.
@@ -21,7 +30,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .results import SimulationError
+from .results import RESULTS, SimulationError
 
 Observe = Callable[[Any], dict]
 
@@ -46,35 +55,45 @@ def first_nonfinite(tree) -> tuple[str, tuple] | None:
     return None
 
 
-def make_chunk(step_fn, observe: Observe | None, chunk: int, check_finite: bool = True):
-    """Jitted ``(state, n_active) -> (state, n_done, observations)``.
+def make_chunk(
+    step_fn, observe: Observe | None, chunk: int, check_finite: bool = True, status=None
+):
+    """Jitted ``(state, n_active) -> (state, n_done, result, observations)``.
 
     Runs ``chunk`` scan iterations; iterations ``>= n_active`` and all
-    iterations after a non-finite step leave the state unchanged. ``n_done`` is
-    the number of accepted steps.
+    iterations after a rejected step leave the state unchanged. ``n_done`` is
+    the number of accepted steps, ``result`` the :class:`RESULTS` code of the
+    first rejected step (``successful`` if none). ``status(state) -> RESULTS``
+    classifies a new state beyond finiteness.
     """
+
+    def classify(new):
+        code = RESULTS.successful if status is None else status(new)
+        if check_finite:
+            code = RESULTS.where(_all_finite(new), code, RESULTS.nonfinite)
+        return code
 
     @jax.jit
     def run(state, n_active):
         def body(carry, i):
-            state, n_done, alive = carry
-            active = alive & (i < n_active)
+            state, n_done, result = carry
+            active = (result == RESULTS.successful) & (i < n_active)
 
             def advance(s):
                 new = step_fn(s)
-                ok = _all_finite(new) if check_finite else jnp.array(True)
+                code = classify(new)
+                ok = code == RESULTS.successful
                 new = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), new, s)
-                return new, ok
+                return new, code
 
-            state, ok = jax.lax.cond(active, advance, lambda s: (s, jnp.array(True)), state)
-            n_done = n_done + (active & ok).astype(jnp.int32)
-            alive = alive & ok
+            state, code = jax.lax.cond(active, advance, lambda s: (s, RESULTS.successful), state)
+            n_done = n_done + (active & (code == RESULTS.successful)).astype(jnp.int32)
             obs = observe(state) if observe is not None else {}
-            return (state, n_done, alive), obs
+            return (state, n_done, code), obs
 
-        init = (state, jnp.int32(0), jnp.array(True))
-        (state, n_done, _), obs = jax.lax.scan(body, init, jnp.arange(chunk))
-        return state, n_done, obs
+        init = (state, jnp.int32(0), RESULTS.successful)
+        (state, n_done, result), obs = jax.lax.scan(body, init, jnp.arange(chunk))
+        return state, n_done, result, obs
 
     return run
 
@@ -89,18 +108,25 @@ def rollout(
     progress: bool = True,
     desc: str = "run",
     check_finite: bool = True,
+    status: Callable | None = None,
+    recover: Callable | None = None,
+    max_recoveries: int = 16,
+    events: list | None = None,
 ):
     """Advance ``state`` by ``n_steps`` applications of ``step_fn``.
 
     Returns ``(state, series)`` where ``series`` maps each observable name to
     a NumPy array of shape ``(n_steps, ...)`` (the value after each step).
+    ``status``/``recover``: see the module doc (``recover(good, bad, result)``
+    returns the state to go on from, or None if it cannot handle ``result``);
+    each recovery appends ``(step, message)`` to ``events`` when given.
     Raises :class:`SimulationError` on a non-finite state, keeping the last
-    good state in the exception.
+    good state in the exception, and on a code nothing recovers.
     """
     n_steps = int(n_steps)
     if chunk is None:
         chunk = max(1, min(n_steps, max(50, math.ceil(n_steps / 40))))
-    run = make_chunk(step_fn, observe, chunk, check_finite)
+    run = make_chunk(step_fn, observe, chunk, check_finite, status)
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -108,17 +134,20 @@ def rollout(
         bar = tqdm(total=n_steps, desc=desc, unit="step", leave=False)
     pieces: list[dict] = []
     done = 0
+    recoveries = 0
     try:
         while done < n_steps:
             want = min(chunk, n_steps - done)
-            state, n_done, obs = run(state, jnp.int32(want))
+            state, n_done, result, obs = run(state, jnp.int32(want))
             n_done = int(n_done)
             pieces.append(jax.tree_util.tree_map(lambda x, n=n_done: np.asarray(x)[:n], obs))
             done += n_done
             if bar is not None:
                 bar.update(n_done)
-            if n_done < want:
-                bad = jax.jit(step_fn)(state)
+            if n_done == want:
+                continue
+            bad = jax.jit(step_fn)(state)
+            if bool(result == RESULTS.nonfinite):
                 where = first_nonfinite(bad) or ("<unknown>", ())
                 raise SimulationError(
                     f"non-finite value in {where[0]} at index {where[1]} at step {done + 1}; "
@@ -128,6 +157,20 @@ def rollout(
                     index=where[1],
                     last_good_state=state,
                 )
+            fixed = recover(state, bad, result) if recover is not None else None
+            if fixed is None or recoveries >= max_recoveries:
+                raise SimulationError(
+                    f"run stopped at step {done + 1}: {RESULTS[result]}; the last good state "
+                    f"(after step {done}) is kept",
+                    step=done + 1,
+                    quantity="result",
+                    index=(),
+                    last_good_state=state,
+                )
+            if events is not None:
+                events.append((done + 1, RESULTS[result]))
+            state = fixed
+            recoveries += 1
     finally:
         if bar is not None:
             bar.close()

@@ -78,58 +78,96 @@ cavitates, only the resolved fluid resists the opening gap); with the
 symmetric eq. (6) the first St = 27 Gondret apex falls from 1.92 to 0.76 mm
 (measured 1.97; D/dx = 20, scenes.settling).
 
-Static (changing recompiles): grid, dt, n_sub, window W, effects, walls count,
-``motion``. Differentiable leaves: everything in :class:`CoupledParams` and
-the states.
+Gravity along a periodic axis (an inclined plane; derivation). Write
+``g = g_h + g_b`` with ``g_h`` the part along wall-bounded axes and ``g_b``
+the part along periodic axes (the slope direction x of an inclined bed). A
+hydrostatic pressure can balance ``g_h`` (it is bounded along those axes)
+but not ``g_b``: ``rho g_b . x`` is not periodic. So the fluid is solved for
+``p' = p - rho g_h . x`` *with* the body force ``rho g_b`` (``FluidParams.
+body_force = g_b``). The internal fluid of the IBM receives that body force
+too, so its momentum balance reads ``rho dM/dt = F_s + rho V g_b + rho I_F``,
+i.e. ``F_s = rho dM/dt - rho V g_b - rho I_F``; the hydrostatic part adds
+``-rho V g_h``. Newton for the sphere:
+
+    rho_p V dU/dt = F_s - rho V g_h + rho_p V g + F_c
+                  = rho dM/dt - rho I_F + (rho_p - rho) V g + F_c,
+
+the same law as with vertical gravity, with the whole ``g``: the along-slope
+"buoyancy" ``-rho V g_b`` is not a hydrostatic force but the body force the
+resolved fluid receives inside the sphere. Check: a neutrally buoyant sphere
+moving with the fluid (f = 0, dM/dt = V dU/dt) accelerates at ``g_b`` like
+the fluid around it. Tested: a sphere settling under gravity tilted by 22
+degrees (the tilt carried by the body force) moves like the sphere under
+vertical gravity, rotated (tests/ibm/test_tilted_gravity.py).
+
+Static (changing recompiles): grid, dt, n_sub, window W, the DEM effects, the
+number of walls, and the strategies (:mod:`.models`: inertia, forcing,
+motion). Differentiable leaves: everything in :class:`CoupledParams` and the
+states.
 """
 
 from __future__ import annotations
-
-import math
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from ..dem import DEMParams, make_dem_step, run_substeps  # noqa: F401
+from ..dem import DEMParams, make_dem_step, run_substeps
 from ..dem.particles import Particles as DEMParticles
 from ..fluid import FluidParams, FluidState, navier_stokes
 from ..fluid.operators import gradient
 from ..fluid.poisson import HelmholtzSolver
 from ..ibm import direct_forcing, hydro_force, window_size
-from ..ibm.forcing import penalty_kappa
 from ..ibm.volume import DEFAULT_WIDTH
+from .models import (
+    ForcingModel,
+    FreeMotion,
+    InertiaModel,
+    Motion,
+    PenalisedForcing,
+    ReducedMass,
+    sphere_volume,
+)
 
 #: Smallest supported rho_p / rho_f (explicit internal-fluid term, see module doc).
-MIN_DENSITY_RATIO = 2.0
+MIN_DENSITY_RATIO = ReducedMass.MIN_RATIO
 
 
 class CoupledParams(eqx.Module):
-    """Differentiable parameters of the coupled step (pytree leaves, SI).
+    """Differentiable parameters of a run (pytree leaves, SI); a part a run
+    does not use is None.
 
     - ``fluid``: :class:`~ibmdem_jax.fluid.FluidParams` (rho [kg/m^3], mu [Pa s],
       body_force (d,) [m/s^2]);
-    - ``dem``: :class:`~ibmdem_jax.dem.DEMParams` (e_max, t_c, mu_c, eta/R, ...;
-      its ``mu`` is overwritten by ``fluid.mu`` every step);
+    - ``dem``: :class:`~ibmdem_jax.dem.DEMParams` (e_max, t_c, mu_c, eta/R,
+      ...); in a coupled run its ``mu`` is None: eq. (6) uses ``fluid.mu``,
+      the one viscosity leaf;
     - ``rho_p``: (N,) particle densities [kg/m^3];
     - ``gravity``: (d,) [m/s^2].
     """
 
-    fluid: FluidParams
-    dem: DEMParams
-    rho_p: jax.Array
-    gravity: jax.Array
+    fluid: FluidParams | None
+    dem: DEMParams | None
+    rho_p: jax.Array | None
+    gravity: jax.Array | None
+
+    def dem_params(self) -> DEMParams:
+        """The DEM parameters with the fluid's viscosity in eq. (6)."""
+        if self.fluid is None:
+            return self.dem
+        return self.dem.with_viscosity(self.fluid.mu)
 
 
 class CoupledState(eqx.Module):
     """``fluid``: FluidState; ``dem``: DEMState (free motion) or DEM Particles
     (prescribed motion); ``force`` (N, d) [N] and ``torque`` (N, 3) [N m]: the
-    last eq. (3) hydrodynamic force/torque; ``drag`` (N, d) [N]: ``-rho I_F``,
-    the dynamic surface force minus the internal-fluid inertia; ``prev_vel``
-    (N, d) [m/s]: the particle velocity the previous step's forcing used;
-    ``vel_min``/``vel_max`` (N, d) [m/s]: per-component extrema of the velocity
-    over the DEM substeps of the last step (a contact lasts ~t_c << dt, so the
-    impact and rebound speeds are read from these, not from the step ends)."""
+    hydrodynamic force/torque the inertia model reports; ``drag`` (N, d) [N]:
+    ``-rho I_F``, the dynamic surface force minus the internal-fluid inertia;
+    ``prev_vel`` (N, d) [m/s]: the particle velocity the previous step's
+    forcing used; ``vel_min``/``vel_max`` (N, d) [m/s]: per-component extrema
+    of the velocity over the DEM substeps of the last step (a contact lasts
+    ~t_c << dt, so the impact and rebound speeds are read from these, not
+    from the step ends)."""
 
     fluid: FluidState
     dem: object
@@ -145,17 +183,15 @@ class CoupledState(eqx.Module):
         return self.dem if isinstance(self.dem, DEMParticles) else self.dem.particles
 
 
-def sphere_volume(radius):
-    return (4.0 / 3.0) * math.pi * radius**3
-
-
 def make_coupled_step(
     grid,
     dt: float,
     *,
     radius_max: float,
     n_sub: int = 1,
-    motion: str = "free",
+    motion: Motion | None = None,
+    inertia: InertiaModel | None = None,
+    forcing: ForcingModel | None = None,
     dem_effects=None,
     space=None,
     walls=None,
@@ -165,32 +201,27 @@ def make_coupled_step(
     solver: str = "fft",
     body_force: bool = False,
     width: float = DEFAULT_WIDTH,
-    forcing: str = "penalised",
     pressure_predictor: bool = True,
     implicit_forcing: bool | None = None,
-    inertia: str = "implicit",
-    added_mass: float = 0.0,
 ):
-    """Build ``(init_fn, step_fn)`` of the coupled fluid + particle step.
+    """Build ``(init_fn, step_fn)`` of the coupled fluid + particle step, once.
 
     Args:
         grid: fluid :class:`~ibmdem_jax.fluid.StaggeredGrid`.
         dt: outer (fluid) step [s].
         radius_max: largest radius [m] (sets the static window size).
         n_sub: DEM substeps per outer step (``dem.substep_count``).
-        motion: ``'free'`` (DEM-integrated) or ``'prescribed'`` (particles move
-            at their given constant velocity; no DEM traced).
+        motion: :class:`~.models.FreeMotion` (DEM-integrated; default) or
+            :class:`~.models.PrescribedMotion` (no DEM traced).
+        inertia: an :class:`~.models.InertiaModel` (module doc; default
+            :class:`~.models.ReducedMass`, the paper's eq. (3)).
+        forcing: a :class:`~.models.ForcingModel` (``ibm.forcing``; default
+            :class:`~.models.PenalisedForcing`).
         dem_effects, space, walls: DEM effects, space and walls (free motion).
         advection_scheme, diffusion, time_scheme, solver, body_force: fluid
             options (see ``navier_stokes``).
         width: indicator half-width in cells (``ibm.volume``).
-        forcing: ``'penalised'`` (default, dt-consistent) or ``'paper'``
-            (beta = alpha), see ``ibm.forcing``.
         pressure_predictor: compare ``u_p`` with ``u* - dt grad p^n / rho``.
-        inertia: ``'implicit'`` (eq. (3): the internal-fluid inertia folded
-            into the rho_p/(rho_p - rho) factor, DEM on the reduced mass) or
-            ``'explicit'`` (the internal-fluid momentum change measured on the
-            grid, DEM on the true mass; see module doc).
         implicit_forcing: (Crank-Nicolson + AB2 only; default on there) apply
             the forcing in two passes: the first increment ``alpha (u_p - u~)``
             is passed through the Crank-Nicolson operator ``(1 - dt nu L / 2)^-1``
@@ -200,98 +231,83 @@ def make_coupled_step(
             O(nu dt / h^2) (K of the drag test 30 % low at nu dt/h^2 = 1).
 
     Returns:
-        ``init_fn(u0, particles, params) -> CoupledState`` and
+        ``init_fn(u0, particles, params, pairs=None) -> CoupledState`` and
         ``step_fn(state, params) -> CoupledState``.
     """
-    if motion not in ("free", "prescribed"):
-        raise ValueError(f"motion = {motion!r}; choose one of ['free', 'prescribed']")
+    motion = FreeMotion() if motion is None else motion
+    inertia = ReducedMass() if inertia is None else inertia
+    forcing = PenalisedForcing() if forcing is None else forcing
+    for name, obj, cls in (
+        ("motion", motion, Motion),
+        ("inertia", inertia, InertiaModel),
+        ("forcing", forcing, ForcingModel),
+    ):
+        if not isinstance(obj, cls):
+            raise ValueError(f"{name} = {obj!r}; expected a {cls.__name__} (coupling.models)")
     if int(n_sub) < 1:
         raise ValueError(f"n_sub = {n_sub!r}; allowed integers in [1, inf)")
     W = window_size(grid, radius_max, width)
     h = min(grid.spacing)
-    if inertia not in ("implicit", "explicit"):
-        raise ValueError(f"inertia = {inertia!r}; choose one of ['implicit', 'explicit']")
-    if added_mass and inertia != "explicit":
-        raise ValueError("added_mass needs inertia='explicit'")
-    if not 0.0 <= added_mass <= 1.0:
-        raise ValueError(f"added_mass = {added_mass!r} is out of range; allowed [0, 1]")
-    if forcing not in ("penalised", "paper"):
-        raise ValueError(f"forcing = {forcing!r}; choose one of ['penalised', 'paper']")
     if 2 * radius_max / h < 4 * width:
         raise ValueError(
             f"resolution D/dx = {2 * radius_max / h:g} is too coarse for the indicator "
             f"(half-width {width} cells); allowed D/dx >= {4 * width:g}"
         )
+    cn_ab2 = diffusion == "crank_nicolson" and time_scheme == "ab2"
     if implicit_forcing is None:
-        implicit_forcing = diffusion == "crank_nicolson" and time_scheme == "ab2"
-    if implicit_forcing and not (diffusion == "crank_nicolson" and time_scheme == "ab2"):
+        implicit_forcing = cn_ab2
+    if implicit_forcing and not cn_ab2:
         raise ValueError("implicit_forcing needs diffusion='crank_nicolson' and time_scheme='ab2'")
-    free = motion == "free"
+    free = motion.integrates
     if free:
         dem_init, dem_step = make_dem_step(dem_effects, space, walls)
     dt_sub = dt / int(n_sub)
-
-    def fluid_stepper(p_state, p_prev, out):
-        def corr(u_star, fprm, dt_stage):
-            u_pred = u_star
-            if pressure_predictor:
-                g = gradient(p_prev, grid)
-                u_pred = tuple(c - dt_stage * gc / fprm.rho for c, gc in zip(u_star, g))
-            kappa = None
-            if forcing == "penalised":
-                kappa = penalty_kappa(
-                    grid, dt_stage, fprm.nu, p_state.vel, p_state.omega, p_state.radius
-                )
-
-            def force(u, up):
-                return direct_forcing(
-                    grid,
-                    u,
-                    dt_stage,
-                    p_state.pos,
-                    p_state.vel,
-                    p_state.omega,
-                    p_state.radius,
-                    W=W,
-                    width=width,
-                    u_pred=up,
-                    kappa=kappa,
-                )
-
-            if implicit_forcing:
-                # first pass: the forcing increment enters the Crank-Nicolson solve
-                zero = tuple(jnp.zeros_like(c) for c in u_star)
-                du, i_f1, i_t1 = force(zero, u_pred)
-                du = helmholtz.solve(du, 0.5 * dt_stage * fprm.nu)
-                u_star = tuple(c + e for c, e in zip(u_star, du))
-                u_pred = tuple(c + e for c, e in zip(u_pred, du))
-            u_new, i_f, i_t = force(u_star, u_pred)
-            if implicit_forcing:
-                i_f, i_t = i_f + i_f1, i_t + i_t1
-            out.append((i_f, i_t, dt_stage))
-            return u_new
-
-        return navier_stokes(
-            grid,
-            dt,
-            advection_scheme=advection_scheme,
-            diffusion=diffusion,
-            time_scheme=time_scheme,
-            solver=solver,
-            body_force=body_force,
-            corrections=(jax.named_call(corr, name="ibm_forcing"),),
-        )
-
-    fluid_init, _ = fluid_stepper(None, None, [])
     helmholtz = HelmholtzSolver(grid) if implicit_forcing else None
 
-    def with_density(p: DEMParticles, params: CoupledParams) -> DEMParticles:
-        if inertia == "implicit":
-            rho_dem = params.rho_p - params.fluid.rho
-        else:
-            rho_dem = params.rho_p + added_mass * params.fluid.rho
-        return eqx.tree_at(lambda q: q.density, p, rho_dem)
+    def corr(u_star, fprm, dt_stage, ctx):
+        """IBM direct forcing of every particle; returns ``(u, (I_F, I_T))``."""
+        p, p_prev = ctx
+        u_pred = u_star
+        if pressure_predictor:
+            g = gradient(p_prev, grid)
+            u_pred = tuple(c - dt_stage * gc / fprm.rho for c, gc in zip(u_star, g))
+        kappa = forcing.kappa(grid, dt_stage, fprm.nu, p)
 
+        def force(u, up):
+            return direct_forcing(
+                grid, u, dt_stage, p.pos, p.vel, p.omega, p.radius,
+                W=W, width=width, u_pred=up, kappa=kappa,
+            )  # fmt: skip
+
+        if implicit_forcing:
+            # first pass: the forcing increment enters the Crank-Nicolson solve
+            zero = tuple(jnp.zeros_like(c) for c in u_star)
+            du, i_f1, i_t1 = force(zero, u_pred)
+            du = helmholtz.solve(du, 0.5 * dt_stage * fprm.nu)
+            u_star = tuple(c + e for c, e in zip(u_star, du))
+            u_pred = tuple(c + e for c, e in zip(u_pred, du))
+        u_new, i_f, i_t = force(u_star, u_pred)
+        if implicit_forcing:
+            i_f, i_t = i_f + i_f1, i_t + i_t1
+        return u_new, (i_f, i_t)
+
+    fluid_init, fluid_step = navier_stokes(
+        grid,
+        dt,
+        advection_scheme=advection_scheme,
+        diffusion=diffusion,
+        time_scheme=time_scheme,
+        solver=solver,
+        body_force=body_force,
+        corrections=(jax.named_call(corr, name="ibm_forcing"),),
+    )
+
+    def with_density(p: DEMParticles, params: CoupledParams) -> DEMParticles:
+        return eqx.tree_at(
+            lambda q: q.density, p, inertia.dem_density(params.rho_p, params.fluid.rho)
+        )
+
+    @jax.named_call
     def internal_momentum(u, p):
         """(int alpha u dV, int alpha r x u dV) over each particle's window."""
         z = jnp.zeros_like(p.vel)
@@ -300,71 +316,53 @@ def make_coupled_step(
         )
         return -m, -l_
 
-    def init_fn(u0: tuple, particles: DEMParticles, params: CoupledParams) -> CoupledState:
+    def init_fn(u0: tuple, particles: DEMParticles, params: CoupledParams, pairs=None):
         fl = fluid_init(tuple(u0))
         n, d = particles.pos.shape
         zf, zt = jnp.zeros((n, d), u0[0].dtype), jnp.zeros((n, 3), u0[0].dtype)
         if free:
-            dem = dem_init(with_density(particles, params), _dem_params(params))
+            dem = dem_init(with_density(particles, params), params.dem_params(), pairs)
         else:
             dem = particles
         v0 = particles.vel
         return CoupledState(fl, dem, zf, zt, zf, v0, v0, v0)
 
-    def _dem_params(params):
-        return eqx.tree_at(lambda q: q.mu, params.dem, params.fluid.mu)
-
     def step_fn(state: CoupledState, params: CoupledParams) -> CoupledState:
-        if free and inertia == "implicit":
-            # run-time guard for traced densities (the scenes check concrete ones at build)
-            rho_p = eqx.error_if(
-                params.rho_p,
-                params.rho_p <= MIN_DENSITY_RATIO * params.fluid.rho,
-                f"rho_p/rho_f must exceed {MIN_DENSITY_RATIO} for the eq. (3) coupling",
-            )
-            params = eqx.tree_at(lambda q: q.rho_p, params, rho_p)
         p = state.particles
-        out: list = []
-        _, fstep = fluid_stepper(p, state.fluid.p, out)
-        fluid = fstep(state.fluid, params.fluid)
-        i_f = sum(o[0] * o[2] for o in out) / dt
-        i_t = sum(o[1] * o[2] for o in out) / dt
+        fluid, aux = fluid_step(state.fluid, params.fluid, (p, state.fluid.p))
+        i_f = sum(a[1][0][0] * a[0] for a in aux) / dt
+        i_t = sum(a[1][0][1] * a[0] for a in aux) / dt
         rho = params.fluid.rho
-        force, torque = jax.named_call(hydro_force, name="hydro_force")(i_f, i_t, rho, params.rho_p)
         drag = -rho * i_f
-        if free:
-            vol = sphere_volume(p.radius)
-            f_ext = drag + ((params.rho_p - rho) * vol)[:, None] * params.gravity
-            t_ext = -rho * i_t
-            if inertia == "explicit":
-                m0, l0 = internal_momentum(state.fluid.u, p)
-                m1, l1 = internal_momentum(fluid.u, p)
-                f_s = drag + rho * (m1 - m0) / dt
-                t_s = t_ext + rho * (l1 - l0) / dt
-                f_ext = f_ext + rho * (m1 - m0) / dt
-                t_ext = t_s
-                force, torque = f_s, t_s
-                if added_mass:
-                    acc = (p.vel - state.prev_vel) / dt
-                    f_ext = f_ext + (added_mass * rho * vol)[:, None] * acc
-            dem = eqx.tree_at(
-                lambda s: s.particles, state.dem, with_density(state.dem.particles, params)
+        if not free:
+            force, torque = jax.named_call(hydro_force, name="hydro_force")(
+                i_f, i_t, rho, params.rho_p
             )
-            dem, vs = jax.named_call(run_substeps, name="dem_substeps")(
-                dem_step,
-                dem,
-                _dem_params(params),
-                f_ext,
-                t_ext,
-                dt_sub,
-                int(n_sub),
-                observe=lambda s: s.particles.vel,
-            )
-            vmin, vmax = jnp.min(vs, axis=0), jnp.max(vs, axis=0)
-        else:
             dem = eqx.tree_at(lambda q: q.pos, p, p.pos + dt * p.vel)
-            vmin = vmax = p.vel
-        return CoupledState(fluid, dem, force, torque, drag, p.vel, vmin, vmax)
+            return CoupledState(fluid, dem, force, torque, drag, p.vel, p.vel, p.vel)
+        dmom = None
+        if inertia.needs_internal_momentum:
+            m0, l0 = internal_momentum(state.fluid.u, p)
+            m1, l1 = internal_momentum(fluid.u, p)
+            dmom = (m1 - m0, l1 - l0)
+        held = jax.named_call(inertia.held_force, name="force_integration")(
+            i_f, i_t, dmom, p, state.prev_vel, params, dt
+        )
+        dem = eqx.tree_at(
+            lambda s: s.particles, state.dem, with_density(state.dem.particles, params)
+        )
+        dem, vs = jax.named_call(run_substeps, name="dem_substeps")(
+            dem_step,
+            dem,
+            params.dem_params(),
+            held.f_ext,
+            held.t_ext,
+            dt_sub,
+            int(n_sub),
+            observe=lambda s: s.particles.vel,
+        )
+        vmin, vmax = jnp.min(vs, axis=0), jnp.max(vs, axis=0)
+        return CoupledState(fluid, dem, held.force, held.torque, drag, p.vel, vmin, vmax)
 
     return init_fn, jax.named_call(step_fn, name="ibm_dem_step")
 
@@ -392,3 +390,14 @@ def checkpointed_rollout(step_fn, state, params, n_steps: int, *, chunk: int = 1
     if obs is not None:
         obs = jax.tree_util.tree_map(lambda x: x.reshape((n_steps,) + x.shape[2:]), obs)
     return state, obs
+
+
+__all__ = [
+    "MIN_DENSITY_RATIO",
+    "CoupledParams",
+    "CoupledState",
+    "FluidParams",
+    "checkpointed_rollout",
+    "make_coupled_step",
+    "sphere_volume",
+]

@@ -234,6 +234,7 @@ def _norm(a):
     return jnp.where(pos, jnp.sqrt(jnp.where(pos, s, 1.0)), 0.0)
 
 
+@jax.named_call
 def tangential_update(xi, n, vt, dt, kt, fn, mu_c, in_contact):
     """Tangential spring with Coulomb limit; returns (F_t on the first body, new xi).
 

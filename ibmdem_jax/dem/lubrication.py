@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import math
 
+import jax
 import jax.numpy as jnp
 
 from .particles import DEMParams
 
 
+@jax.named_call
 def lub_coeffs(params: DEMParams, r_eff):
     """(c0, eta, cut) for radius ``r_eff`` [m]: c0 = 6 pi mu R^2 [kg/s * m]."""
     c0 = 6.0 * math.pi * params.mu * r_eff**2

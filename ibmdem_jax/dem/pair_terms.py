@@ -96,7 +96,7 @@ def make_pair_terms(space: Space, effects: Effects):
     from .integrate import TermOut
 
     contacts, lubricate = effects.pair_contacts, effects.lubrication
-    if not (contacts or lubricate):
+    if not contacts:  # pair lubrication acts between grains that also touch
         return None, None
 
     def dissipation(state, params, ctx):

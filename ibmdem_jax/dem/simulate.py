@@ -81,12 +81,15 @@ def rollout_dem(
     grow: float = 1.5,
     max_retries: int = 8,
     on_realloc: Callable | None = None,
+    until: Callable | None = None,
 ):
     """Run ``n_steps`` steps in chunks; reallocate and replay on pair-list overflow.
 
     Returns ``(state, obs)`` with ``obs`` the observations stacked over steps
     (or None). ``space`` is needed for cell lists. ``on_realloc(old, new)``
     is called with the old and new capacities after each reallocation.
+    ``until(state) -> bool`` is called on the host after each completed chunk;
+    True ends the run there (fewer than ``n_steps`` steps, ``obs`` as far as run).
     """
     check_int("n_steps", n_steps, 0, None)
     check_int("chunk", chunk, 1, None)
@@ -106,19 +109,11 @@ def rollout_dem(
             new, obs = runners[key](start, params, external_force, external_torque, dt)
             if new.pairs is None or not bool(new.pairs.overflow):
                 break
-            need_k, need_c = (int(x) for x in np.asarray(new.pairs.needed))
             pl = start.pairs
-            cap = max(math.ceil(grow * need_k), pl.capacity + 1)
-            ccap = max(math.ceil(grow * need_c), pl.cell_capacity)
-            if need_c <= pl.cell_capacity:
-                ccap = pl.cell_capacity
-            p = start.particles
-            new_pl, hist = reallocate(pl, p.pos, p.radius, space, cap, ccap, start.pair_hist)
+            start = grown_pairs(start, new.pairs.needed, space, grow)
+            cap, ccap = start.pairs.capacity, start.pairs.cell_capacity
             if on_realloc is not None:
                 on_realloc((pl.capacity, pl.cell_capacity), (cap, ccap))
-            start = eqx.tree_at(
-                lambda s: (s.pairs, s.pair_hist), start, (new_pl, hist), is_leaf=lambda x: x is None
-            )
             key = (length, (cap, ccap))
         else:
             raise RuntimeError(f"pair list still overflows after {max_retries} reallocations")
@@ -126,6 +121,8 @@ def rollout_dem(
         if obs is not None:
             pieces.append(jax.tree_util.tree_map(np.asarray, obs))
         done += length
+        if until is not None and until(state):
+            break
     out = None
     if pieces:
         out = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs, 0), *pieces)
@@ -136,3 +133,18 @@ def zeros_external(state):
     """Zero external force (N, d) and torque (N, 3) matching ``state``."""
     p = state.particles
     return jnp.zeros_like(p.vel), jnp.zeros_like(p.omega)
+
+
+def grown_pairs(state, needed, space, grow: float = 1.5):
+    """Host: ``state`` (a DEMState) with its cell list reallocated to hold
+    ``needed`` = [pairs, per-cell count] (x ``grow``, at least one more pair
+    slot), rebuilt at ``state``'s positions, histories carried by (i, j)."""
+    need_k, need_c = (int(x) for x in np.asarray(needed))
+    pl = state.pairs
+    cap = max(math.ceil(grow * need_k), pl.capacity + 1)
+    ccap = pl.cell_capacity if need_c <= pl.cell_capacity else math.ceil(grow * need_c)
+    p = state.particles
+    new_pl, hist = reallocate(pl, p.pos, p.radius, space, cap, ccap, state.pair_hist)
+    return eqx.tree_at(
+        lambda s: (s.pairs, s.pair_hist), state, (new_pl, hist), is_leaf=lambda x: x is None
+    )

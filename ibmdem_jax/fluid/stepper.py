@@ -9,8 +9,11 @@ assembled from small callables in an explicit, ordered list of stages:
    ``None`` and never traced.
 2. ``implicit``: Crank-Nicolson viscous solve ``(1 - beta dt nu L) u* = r``
    with the same spectral machinery as the pressure (optional).
-3. ``corrections``: callables ``corr(u*, params, dt) -> u*`` applied before
-   projection, in order (the IBM direct forcing plugs in here).
+3. ``corrections``: callables ``corr(u*, params, dt_stage, ctx) -> (u*, aux)``
+   applied before projection, in order (the IBM direct forcing plugs in
+   here). ``ctx`` is the step's extra argument (e.g. the particles and the
+   old pressure); ``aux`` a pytree the correction returns (e.g. its force
+   integrals), handed back by the step as a value.
 4. ``projection``: ``u = u* - grad phi``, ``p = rho phi / dt``.
 
 Time schemes (static; changing recompiles):
@@ -136,10 +139,14 @@ def navier_stokes(
         cg_tol: CG tolerance on ``max|div u| h / U`` (default 1e-12 f64, 2e-6 f32).
         cg_preconditioner: ``None`` or ``'jacobi'``.
         body_force: include the uniform body-force term.
-        corrections: ``corr(u_star, params, dt_stage) -> u_star`` before projection.
+        corrections: ``corr(u_star, params, dt_stage, ctx) -> (u_star, aux)``
+            before projection.
 
     Returns:
-        ``init_fn(u0) -> FluidState`` and ``step_fn(state, params) -> FluidState``.
+        ``init_fn(u0) -> FluidState`` and ``step_fn(state, params) -> FluidState``;
+        with corrections, ``step_fn(state, params, ctx) -> (FluidState, aux)``
+        where ``aux`` is a tuple over the stages of ``(dt_stage, (aux of each
+        correction,))``.
     """
     if diffusion not in ("explicit", "crank_nicolson"):
         raise ValueError(f"diffusion = {diffusion!r}; choose one of ['explicit', 'crank_nicolson']")
@@ -167,11 +174,13 @@ def navier_stokes(
     def projection(u, dt_stage):
         return project(u, grid, pressure)
 
-    def finish(u_star, params, dt_stage):
+    def finish(u_star, params, dt_stage, ctx):
+        auxes = []
         for corr in corrections:
-            u_star = corr(u_star, params, dt_stage)
+            u_star, aux = corr(u_star, params, dt_stage, ctx)
+            auxes.append(aux)
         u, phi = projection(u_star, dt_stage)
-        return u, params.rho * phi / dt_stage
+        return u, params.rho * phi / dt_stage, (dt_stage, tuple(auxes))
 
     def init_fn(u0: tuple, t0=0.0) -> FluidState:
         dtype = u0[0].dtype
@@ -184,7 +193,7 @@ def navier_stokes(
             step=jnp.int32(0),
         )
 
-    def step_ab2(state: FluidState, params) -> FluidState:
+    def step_ab2(state: FluidState, params, ctx=None):
         u = state.u
         rate = explicit(u, params)
         if time_scheme == "euler":
@@ -198,14 +207,16 @@ def navier_stokes(
             lap = laplacian(u, grid)
             rhs = _axpy(0.5 * dt * params.nu, lap, rhs)
             rhs = implicit_solve(rhs, params, 0.5)
-        u_new, p = finish(rhs, params, dt)
+        u_new, p, aux = finish(rhs, params, dt, ctx)
         keep = rate if time_scheme == "ab2" else None
-        return FluidState(u_new, p, keep, state.t + dt, state.step + 1)
+        new = FluidState(u_new, p, keep, state.t + dt, state.step + 1)
+        return (new, (aux,)) if corrections else new
 
-    def step_rk3(state: FluidState, params) -> FluidState:
+    def step_rk3(state: FluidState, params, ctx=None):
         u = state.u
         rate_old = None
         p = state.p
+        auxes = []
         for k in range(3):
             rate = explicit(u, params)
             rhs = _axpy(dt * _RK3_GAMMA[k], rate, u)
@@ -220,9 +231,11 @@ def navier_stokes(
                 if implicit
                 else dt * (_RK3_GAMMA[k] + _RK3_ZETA[k])
             )
-            u, p = finish(rhs, params, dt_stage)
+            u, p, aux = finish(rhs, params, dt_stage, ctx)
+            auxes.append(aux)
             rate_old = rate
-        return FluidState(u, p, None, state.t + dt, state.step + 1)
+        new = FluidState(u, p, None, state.t + dt, state.step + 1)
+        return (new, tuple(auxes)) if corrections else new
 
     step_fn = step_rk3 if time_scheme == "rk3" else step_ab2
     return init_fn, jax.named_call(step_fn, name=f"navier_stokes_{time_scheme}")

@@ -32,10 +32,14 @@ def write_summary(path, summary: dict) -> pathlib.Path:
     return path
 
 
-def write_outputs(folder, tag: str, scene: str, params: dict, result, wall_s: float, versions):
-    """``<tag>.h5`` and ``<tag>.json`` in ``folder`` for one run."""
+def write_outputs(
+    folder, tag: str, scene: str, params: dict, result, wall_s: float, versions, effects=()
+):
+    """``<tag>.h5`` and ``<tag>.json`` in ``folder`` for one run (``effects``:
+    the effect names the run composed, listed in the summary)."""
     from .hdf5 import write_run
 
     folder = pathlib.Path(folder)
     write_run(folder / f"{tag}.h5", scene, params, result, versions)
-    write_summary(folder / f"{tag}.json", summary_dict(scene, params, result, wall_s))
+    summary = summary_dict(scene, params, result, wall_s, effects=list(effects))
+    write_summary(folder / f"{tag}.json", summary)

@@ -32,7 +32,16 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         res = spec.run(spec.build(params), params, progress=True)
         wall = time.perf_counter() - t0
-        write_outputs(out, f"taylor_green_n{n}", spec.name, params, res, wall, versions())
+        write_outputs(
+            out,
+            f"taylor_green_n{n}",
+            spec.name,
+            params,
+            res,
+            wall,
+            versions(),
+            spec.effect_names(params),
+        )
         rows.append((n, res.metrics["l2_error"], wall))
         print(f"n={n:4d}  l2_error={res.metrics['l2_error']:.3e}  wall={wall:.2f}s", flush=True)
     order = math.log2(rows[-2][1] / rows[-1][1])

@@ -90,7 +90,7 @@ def run_case(st: int, resolution: int, out: pathlib.Path | None, progress=True, 
     wall = time.perf_counter() - t0
     if out is not None:
         tag = f"rebound_st{st}_res{resolution}"
-        write_outputs(out, tag, spec.name, params, res, wall, versions())
+        write_outputs(out, tag, spec.name, params, res, wall, versions(), spec.effect_names(params))
     m = dict(res.metrics)
     if GONDRET_CASES[st]["file"] is not None and m["rebounded"]:
         try:  # the rebound speed read off the trajectory like the data
@@ -138,7 +138,7 @@ def batched_sweep(
         if out is not None:
             tag = f"sweep_{'lub' if lubrication else 'nolub'}_st{st:.0f}_res{resolution}"
             res = RunResult(metrics=m, steps=info["n_steps"], series=s, attrs={"dt": info["dt"]})
-            write_outputs(out, tag, spec.name, p, res, wall / n, versions())
+            write_outputs(out, tag, spec.name, p, res, wall / n, versions(), spec.effect_names(p))
     info = dict(info, wall_s=wall)
     return rows, info
 

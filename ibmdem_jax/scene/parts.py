@@ -192,15 +192,26 @@ class TimeControl(eqx.Module):
 
     Attributes:
         t_end: simulated time [s].
-        dt: fixed outer time step [s], or ``None`` to derive it from ``cfl``.
+        dt: fixed outer time step [s], or ``None`` to derive it from ``cfl``:
+            ``dt = min(cfl h / u_ref, diffusion_number h^2 / nu)``, then
+            rounded so that ``t_end`` is a whole number of steps.
         cfl: advective Courant number for the derived step (0, 1].
-        substeps: DEM substeps per outer (fluid) step (static).
+        substeps: DEM substeps per outer (fluid) step when no contact sets
+            them (static).
+        u_ref: velocity scale [m/s] of the CFL choice, or ``None`` (the
+            largest initial particle speed).
+        diffusion_number: cap on ``nu dt / h^2`` of the derived step (0, 2].
+        approach: duration [s] of a prescribed first phase in which the
+            particles move at their initial velocity (0: none).
     """
 
     t_end: float
     dt: float | None = None
     cfl: float = 0.5
     substeps: int = eqx.field(static=True, default=1)
+    u_ref: float | None = None
+    diffusion_number: float = 1.0
+    approach: float = 0.0
 
     def __check_init__(self):
         check_range("time.t_end", self.t_end, 0.0, None, lo_open=True)
@@ -209,6 +220,73 @@ class TimeControl(eqx.Module):
         check_range("time.cfl", self.cfl, 0.0, 1.0, lo_open=True)
         if not isinstance(self.substeps, (int, np.integer)) or self.substeps < 1:
             raise ValueError(f"time.substeps = {self.substeps!r}; allowed integers in [1, inf)")
+        if self.u_ref is not None:
+            check_range("time.u_ref", self.u_ref, 0.0, None, lo_open=True)
+        check_range("time.diffusion_number", self.diffusion_number, 0.0, 2.0, lo_open=True)
+        check_range("time.approach", self.approach, 0.0, self.t_end)
+
+
+class Contact(eqx.Module):
+    """Contact and lubrication parameters (Izard et al. 2013, sec. 2.2 and eq. (6)).
+
+    Attributes (SI; leaves a user may differentiate unless marked static):
+        e_max: dry restitution (0, 1].
+        t_c: binary contact time [s] > 0.
+        mu_c: Coulomb friction coefficient >= 0.
+        kt_ratio: tangential / normal stiffness (paper: 0.2) > 0.
+        eta_over_r: roughness eta / R of eq. (6) > 0.
+        lub_cutoff_ratio: eq. (6) acts for gaps below this x R > 0.
+        lub_separation: eq. (6) factor while a gap opens, [0, 1] (1: the paper).
+        steps_per_tc: DEM substeps per contact time (static; recompiles).
+        coefficients: ``'paper'`` or ``'exact'`` spring-dashpot coefficients (static).
+    """
+
+    e_max: float = 0.97
+    t_c: float = 1e-4
+    mu_c: float = 0.25
+    kt_ratio: float = 0.2
+    eta_over_r: float = 4e-4
+    lub_cutoff_ratio: float = 0.5
+    lub_separation: float = 1.0
+    steps_per_tc: int = eqx.field(static=True, default=20)
+    coefficients: str = eqx.field(static=True, default="paper")
+
+    def __check_init__(self):
+        check_range("contact.e_max", self.e_max, 0.0, 1.0, lo_open=True)
+        check_range("contact.t_c", self.t_c, 0.0, None, lo_open=True)
+        check_range("contact.mu_c", self.mu_c, 0.0, None)
+        check_range("contact.kt_ratio", self.kt_ratio, 0.0, None, lo_open=True)
+        check_range("contact.eta_over_r", self.eta_over_r, 0.0, None, lo_open=True)
+        check_range("contact.lub_cutoff_ratio", self.lub_cutoff_ratio, 0.0, None, lo_open=True)
+        check_range("contact.lub_separation", self.lub_separation, 0.0, 1.0)
+        if not isinstance(self.steps_per_tc, (int, np.integer)) or self.steps_per_tc < 1:
+            raise ValueError(
+                f"contact.steps_per_tc = {self.steps_per_tc!r}; allowed integers in [1, inf)"
+            )
+        check_choice("contact.coefficients", self.coefficients, ("paper", "exact"))
+
+
+class Numerics(eqx.Module):
+    """Static numerical choices of a run (changing any recompiles).
+
+    Attributes:
+        dtype: ``'float32'`` or ``'float64'``.
+        solver: pressure solver, ``'fft'`` or ``'cg'``.
+        advection: scheme of the ``advection`` effect, ``'central'`` or ``'van_leer'``.
+        inertia: the coupling's inertia model (``coupling.models.InertiaModel``).
+        forcing: the direct-forcing model (``coupling.models.ForcingModel``).
+    """
+
+    dtype: str = eqx.field(static=True, default="float64")
+    solver: str = eqx.field(static=True, default="fft")
+    advection: str = eqx.field(static=True, default="central")
+    inertia: object = eqx.field(static=True, default=None)
+    forcing: object = eqx.field(static=True, default=None)
+
+    def __check_init__(self):
+        check_choice("numerics.dtype", self.dtype, ("float32", "float64"))
+        check_choice("numerics.solver", self.solver, ("fft", "cg"))
+        check_choice("numerics.advection", self.advection, ("central", "van_leer"))
 
 
 class Effects(eqx.Module):
@@ -227,7 +305,9 @@ class Effects(eqx.Module):
 class Scene(eqx.Module):
     """A complete, validated description of one simulation.
 
-    Parts that a scene does not use are ``None``. Cross-part invariants:
+    Parts that a scene does not use are ``None``. ``contact`` holds the
+    contact parameters (needed by contact and lubrication effects),
+    ``numerics`` the static numerical choices. Cross-part invariants:
     fluid effects need a domain and a fluid; contacts and ibm need particles;
     all parts agree on the number of dimensions.
     """
@@ -240,6 +320,8 @@ class Scene(eqx.Module):
     particles: Particles | None = None
     walls: tuple = ()
     gravity: Gravity | None = None
+    contact: Contact | None = None
+    numerics: Numerics = Numerics()
 
     def __check_init__(self):
         fx = self.effects
@@ -254,6 +336,9 @@ class Scene(eqx.Module):
                 f"effects include pair_contact but particles.count = {self.particles.count}; "
                 "allowed [2, inf)"
             )
+        dem_fx = ("wall_contact", "pair_contact", "friction", "lubrication")
+        if any(e in fx for e in dem_fx) and self.contact is None:
+            raise ValueError("scene calls for contact effects but has no contact parameters")
         if "wall_contact" in fx and not self.walls:
             raise ValueError("effects include wall_contact but the scene has no walls")
         dims = set()

@@ -2,7 +2,15 @@
 
 import importlib
 
-_MODULES = ("taylor_green", "poiseuille", "collision", "drag_periodic", "settling", "rebound")
+_MODULES = (
+    "taylor_green",
+    "poiseuille",
+    "collision",
+    "drag_periodic",
+    "settling",
+    "rebound",
+    "inclined_plane",
+)
 
 
 def _load_all():

@@ -29,11 +29,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..core.driver import rollout
-from ..core.dtypes import use_dtype
-from ..dem import DEMParams, make_dem_step
-from ..dem.from_scene import dem_objects
-from ..scene import Effects, Particles, Scene, TimeControl, Wall
+from ..coupling.assemble import make_simulation, run_simulation
+from ..scene import Contact, Effects, Numerics, Particles, Scene, TimeControl, Wall
 from .registry import DTYPE, Param, RunResult, SceneSpec, register
 
 PARAMS = (
@@ -100,6 +97,14 @@ def build(p: dict) -> Scene:
         time=TimeControl(t_end=n_steps * dt, dt=dt),
         particles=parts,
         walls=walls,
+        contact=Contact(
+            e_max=p["e_max"],
+            t_c=p["t_c"],
+            mu_c=p["mu_c"],
+            steps_per_tc=p["substeps"],
+            coefficients=p["coefficients"],
+        ),
+        numerics=Numerics(dtype=p["dtype"]),
     )
 
 
@@ -119,12 +124,8 @@ def _crossings(t, x):
 
 
 def run(scene: Scene, p: dict, progress: bool = True) -> RunResult:
-    dtype = use_dtype(p["dtype"])
-    particles, walls, space, effects = dem_objects(scene, dtype, coefficients=p["coefficients"])
-    params = DEMParams(e_max=p["e_max"], t_c=p["t_c"], mu_c=p["mu_c"], dtype=dtype)
-    init_fn, step_fn = make_dem_step(effects, space, walls)
-    state = init_fn(particles, params)
-    dt = jnp.asarray(scene.time.dt, dtype)
+    sim = make_simulation(scene)
+    particles = sim.state.particles
     r = p["radius"]
     wall = p["target"] == "wall"
 
@@ -147,16 +148,9 @@ def run(scene: Scene, p: dict, progress: bool = True) -> RunResult:
             "omega1": q.omega[0],
         }
 
-    n_steps = round(scene.time.t_end / scene.time.dt)
-    obs0 = jax.tree_util.tree_map(lambda x: np.asarray(x)[None], observe(state))
-    state, series = rollout(
-        lambda s: step_fn(s, params, None, None, dt),
-        state,
-        n_steps,
-        observe=observe,
-        progress=progress,
-        desc="collision",
-    )
+    n_steps = sim.n_steps
+    obs0 = jax.tree_util.tree_map(lambda x: np.asarray(x)[None], observe(sim.state))
+    _, series = run_simulation(sim, observe, progress=progress, desc="collision")
     series = {k: np.concatenate([obs0[k], series[k]]) for k in series}
     t, ov = series["t"], series["overlap"]
     t_on, t_off = _crossings(t, ov)

@@ -34,6 +34,7 @@ import numpy as np
 from ..core.driver import rollout
 from ..core.dtypes import use_dtype
 from ..coupling import CoupledParams, make_coupled_step
+from ..coupling.models import PrescribedMotion, forcing_model
 from ..dem import DEMParams, make_particles
 from ..fluid import FluidParams, StaggeredGrid
 from ..scene import Domain, Effects, Fluid, Particles, Scene, TimeControl
@@ -142,11 +143,11 @@ def run(scene: Scene, p: dict, progress: bool = True) -> RunResult:
         grid,
         dt,
         radius_max=radius,
-        motion="prescribed",
+        motion=PrescribedMotion(),
         advection_scheme="central" if "advection" in scene.effects else None,
         diffusion="crank_nicolson",
         solver=p["solver"],
-        forcing=p["forcing"],
+        forcing=forcing_model(p["forcing"]),
     )
     prm = CoupledParams(
         FluidParams(

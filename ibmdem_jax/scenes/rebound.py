@@ -31,7 +31,7 @@ import numpy as np
 
 from .registry import RunResult, SceneSpec, register
 from .settling import PARAMS as SETTLING_PARAMS
-from .settling import base_metrics, simulate
+from .settling import STATIC_KEYS, base_metrics, grid_attrs, observe, simulate
 from .settling import build as settling_build
 
 #: Gondret et al. 2002, St = 27 (fluid properties: shared/data/README.md).
@@ -107,19 +107,30 @@ def rebound_metrics(series: dict, p: dict, n_pre: int = 0) -> dict:
     return out
 
 
+def metrics(series: dict, p: dict, sim) -> dict:
+    """Settling metrics, the rebound metrics (module doc), dt and substeps."""
+    m = base_metrics(series, p)
+    m.update(rebound_metrics(series, p, sim.n_pre))
+    m.update({"dt": sim.dt, "substeps": sim.n_sub})
+    return m
+
+
 def run(scene, p: dict, progress: bool = True) -> RunResult:
-    state, series, n_steps, info = simulate(scene, p, progress, "rebound")
-    metrics = base_metrics(series, p)
-    metrics.update(rebound_metrics(series, p, info["n_pre"]))
-    metrics.update({"dt": info["dt"], "substeps": info["n_sub"]})
-    grid = info["grid"]
-    attrs = {
-        "spacing": grid.spacing,
-        "bc": str(grid.bc),
-        "dt": info["dt"],
-        "substeps": info["n_sub"],
-    }
-    return RunResult(metrics=metrics, steps=n_steps, series=series, attrs=attrs)
+    state, series, sim = simulate(scene, p, progress, "rebound")
+    return RunResult(
+        metrics=metrics(series, p, sim), steps=sim.n_steps, series=series, attrs=grid_attrs(sim)
+    )
 
 
-SPEC = register(SceneSpec("rebound", __doc__.splitlines()[0].split(": ", 1)[1], PARAMS, build, run))
+SPEC = register(
+    SceneSpec(
+        "rebound",
+        __doc__.splitlines()[0].split(": ", 1)[1],
+        PARAMS,
+        build,
+        run,
+        static_keys=STATIC_KEYS,
+        observe=observe,
+        metrics=metrics,
+    )
+)

@@ -101,6 +101,7 @@ class RunResult:
         series: time series, name -> array ``(n_records, ...)`` (``"t"`` is time [s]).
         fields: final fields, name -> array (e.g. staggered velocity components).
         attrs: extra attributes for the output file (grid spacing, offsets...).
+        figures: name -> ``draw(path)`` writing that figure as a PNG.
     """
 
     metrics: dict
@@ -108,15 +109,44 @@ class RunResult:
     series: dict = dataclasses.field(default_factory=dict)
     fields: dict = dataclasses.field(default_factory=dict)
     attrs: dict = dataclasses.field(default_factory=dict)
+    figures: dict = dataclasses.field(default_factory=dict)
 
 
 @dataclasses.dataclass(frozen=True)
 class SceneSpec:
+    """A named scene.
+
+    Attributes:
+        name, doc: the CLI name and a one-line description.
+        params: its :class:`Param` tuple.
+        build: ``build(params) -> Scene``.
+        run: ``run(scene, params, progress) -> RunResult``.
+        static_keys: the parameters that set shapes or static choices; the
+            members of a batch must agree on them (empty: no batches).
+        observe: ``observe(state) -> dict`` of the per-step series (batches).
+        metrics: ``metrics(series, params, sim) -> dict`` (batches).
+        effects: ``effects(params) -> frozenset`` of effect names, where
+            building the scene is costly (default: ``build(params).effects``).
+    """
+
     name: str
     doc: str
     params: tuple
     build: Callable
     run: Callable
+    static_keys: tuple = ()
+    observe: Callable | None = None
+    metrics: Callable | None = None
+    effects: Callable | None = None
+
+    def effect_names(self, params: dict) -> tuple:
+        """Sorted names of the effects the scene calls for with ``params``."""
+        names = self.effects(params) if self.effects else self.build(params).effects.names
+        return tuple(sorted(names))
+
+    @property
+    def batchable(self) -> bool:
+        return bool(self.static_keys) and self.observe is not None and self.metrics is not None
 
     def param(self, name: str) -> Param:
         for p in self.params:

@@ -31,10 +31,10 @@ approach; the film cavitates on separation). The paper's literal model is
 kick of eq. (3) and the film's suction on separation (module docs of
 ``coupling.step`` and ``dem.particles``).
 
-Supported density ratios: ``rho_p / rho_f > 2`` (the explicit
-rho_p/(rho_p - rho) coupling of eq. (3); see ``coupling.step``); lower
-ratios are refused at build time.
+Supported density ratios: ``rho_p / rho_f > 2`` (the inertia models'
+range, ``coupling.models``); lower ratios are refused at build time.
 
+The run is assembled from the scene by ``coupling.assemble.make_simulation``.
 Time step: ``dt = cfl h / u_ref`` with ``u_ref`` the larger of
 ``release_velocity`` and the Schiller-Naumann terminal velocity of an
 unbounded sphere (capped so that ``nu dt / h^2 <= diffusion_number``); Crank-Nicolson
@@ -50,34 +50,28 @@ from __future__ import annotations
 
 import math
 
-import jax.numpy as jnp
 import numpy as np
 
-from ..core.driver import rollout
-from ..core.dtypes import use_dtype
 from ..core.validate import check_range
-from ..scene import Domain, Effects, Fluid, Gravity, Particles, Scene, TimeControl, Wall
+from ..correlations import G, schiller_naumann_velocity
+from ..coupling.assemble import make_simulation, run_simulation
+from ..coupling.models import forcing_model, inertia_model
+from ..scene import (
+    Contact,
+    Domain,
+    Effects,
+    Fluid,
+    Gravity,
+    Numerics,
+    Particles,
+    Scene,
+    TimeControl,
+    Wall,
+)
 from .registry import RunResult, SceneSpec, register
-from .settling_params import PARAMS
+from .settling_params import PARAMS, STATIC_KEYS
 
-G = 9.81
-
-
-def schiller_naumann_velocity(D, rho_p, rho_f, mu, g=G):
-    """Unbounded terminal velocity [m/s]: (rho_p - rho_f) V g = C_d (pi D^2/8) rho_f U^2,
-    C_d = 24/Re (1 + 0.15 Re^0.687) (Re <= 1000); fixed-point on U."""
-    u = (rho_p - rho_f) * g * D * D / (18 * mu)
-    for _ in range(200):
-        re = max(rho_f * u * D / mu, 1e-12)
-        u = (rho_p - rho_f) * g * D * D / (18 * mu * (1 + 0.15 * re**0.687))
-    return u
-
-
-def check_density_ratio(rho_p: float, rho_f: float):
-    """Refuse rho_p/rho_f outside the supported range of the explicit coupling."""
-    from ..coupling import MIN_DENSITY_RATIO
-
-    check_range("rho_p/rho_f", rho_p / rho_f, MIN_DENSITY_RATIO, None, lo_open=True)
+__all__ = ["G", "PARAMS", "STATIC_KEYS", "build", "observe", "run", "schiller_naumann_velocity"]
 
 
 def axisymmetric_box(p: dict) -> tuple:
@@ -95,8 +89,20 @@ def axisymmetric_box(p: dict) -> tuple:
     return (math.sqrt(box[0] * box[1] / math.pi), box[2])
 
 
+def _approach_time(p: dict) -> float:
+    if p["approach_length"] <= 0:
+        return 0.0
+    if p["release_velocity"] <= 0:
+        raise ValueError(
+            f"approach_length = {p['approach_length']!r} m needs release_velocity > 0; "
+            f"got {p['release_velocity']!r} m/s"
+        )
+    return p["approach_length"] / p["release_velocity"]
+
+
 def build(p: dict, name: str = "settling") -> Scene:
-    check_density_ratio(p["rho_p"], p["rho_f"])
+    inertia = inertia_model(p["inertia"], p["added_mass"])
+    inertia.check(p["rho_p"], p["rho_f"])
     axi = p.get("geometry", "3d") == "axisymmetric"
     box = axisymmetric_box(p) if axi else tuple(float(x) for x in p["box"])
     d = len(box)
@@ -132,10 +138,19 @@ def build(p: dict, name: str = "settling") -> Scene:
         fx |= {"friction", "rotation"}
     if p["lubrication"]:
         fx.add("lubrication")
+    u_ref = max(
+        p["release_velocity"], schiller_naumann_velocity(D, p["rho_p"], p["rho_f"], p["mu"])
+    )
     return Scene(
         name=name,
         effects=Effects(frozenset(fx)),
-        time=TimeControl(t_end=p["t_end"], cfl=p["cfl"]),
+        time=TimeControl(
+            t_end=p["t_end"],
+            cfl=p["cfl"],
+            u_ref=u_ref,
+            diffusion_number=p["diffusion_number"],
+            approach=_approach_time(p),
+        ),
         domain=Domain(lengths, cells, bc, "axisymmetric" if axi else "cartesian"),
         fluid=Fluid(rho=p["rho_f"], mu=p["mu"]),
         particles=Particles(
@@ -148,102 +163,27 @@ def build(p: dict, name: str = "settling") -> Scene:
         ),
         walls=tuple(walls),
         gravity=Gravity(-G * np.eye(d)[-1]),
-    )
-
-
-def natural_dt(scene: Scene, p: dict) -> float:
-    """The scene's own step [s]: ``min(cfl h / u_ref, diffusion_number h^2 / nu)``
-    (module doc), before rounding to whole steps of ``t_end``."""
-    h = min(scene.domain.spacing)
-    nu = p["mu"] / p["rho_f"]
-    u_ref = max(
-        p["release_velocity"],
-        schiller_naumann_velocity(p["diameter"], p["rho_p"], p["rho_f"], p["mu"]),
-    )
-    return min(p["cfl"] * h / u_ref, p["diffusion_number"] * h * h / nu)
-
-
-def make_simulation(scene: Scene, p: dict, dt: float | None = None):
-    """Host-side assembly; ``dt`` [s] overrides the CFL/viscous choice (it is
-    then rounded so that ``t_end`` is a whole number of steps).
-
-    Returns ``(grid, dt, n_sub, n_steps, params, state, free_step, pre_step, n_pre)``.
-    """
-    from ..coupling import CoupledParams, make_coupled_step
-    from ..dem import DEMParams, make_particles, substep_count
-    from ..dem import Effects as DEMEffects
-    from ..dem.space import make_space
-    from ..dem.walls import make_walls
-    from ..fluid import FluidParams, StaggeredGrid
-
-    dtype = use_dtype(p["dtype"])
-    grid = StaggeredGrid.from_domain(scene.domain, scene.domain.geometry)
-    if dt is None:
-        dt = natural_dt(scene, p)
-    n_steps = max(1, int(math.ceil(p["t_end"] / dt)))
-    dt = p["t_end"] / n_steps
-    n_sub = substep_count(dt, p["t_c"], p["steps_per_tc"])
-    d = grid.ndim
-    fx = scene.effects
-    space = make_space(
-        jnp.asarray(grid.lengths, dtype), periodic=[grid.periodic(a) for a in range(d)], dtype=dtype
-    )
-    walls = make_walls([w.point for w in scene.walls], [w.normal for w in scene.walls], dtype=dtype)
-    dem_fx = DEMEffects(
-        pair_contacts=False,
-        wall_contacts=True,
-        friction="friction" in fx,
-        rotation="rotation" in fx,
-        lubrication="lubrication" in fx,
-    )
-    R = float(scene.particles.radius[0])
-    common = dict(
-        radius_max=R,
-        advection_scheme="central",
-        diffusion="crank_nicolson",
-        solver=p["solver"],
-        forcing=p["forcing"],
-    )
-    init, free_step = make_coupled_step(
-        grid,
-        dt,
-        n_sub=n_sub,
-        motion="free",
-        dem_effects=dem_fx,
-        space=space,
-        walls=walls,
-        inertia=p["inertia"],
-        added_mass=p["added_mass"],
-        **common,
-    )
-    _, pre_step = make_coupled_step(grid, dt, motion="prescribed", **common)
-    n_pre = int(round(p["approach_length"] / max(p["release_velocity"], 1e-300) / dt))
-    n_pre = min(n_pre, n_steps) if p["approach_length"] > 0 else 0
-    params = CoupledParams(
-        FluidParams(
-            jnp.asarray(p["rho_f"], dtype), jnp.asarray(p["mu"], dtype), jnp.zeros(d, dtype)
-        ),
-        DEMParams(
+        contact=Contact(
             e_max=p["e_max"],
             t_c=p["t_c"],
             mu_c=p["mu_c"],
-            mu=p["mu"],
             eta_over_r=p["eta"],
             lub_cutoff_ratio=p["lub_cutoff"],
             lub_separation=p["lub_separation"],
-            dtype=dtype,
+            steps_per_tc=p["steps_per_tc"],
         ),
-        jnp.asarray(scene.particles.density, dtype),
-        jnp.asarray(scene.gravity.g, dtype),
+        numerics=Numerics(
+            dtype=p["dtype"],
+            solver=p["solver"],
+            inertia=inertia,
+            forcing=forcing_model(p["forcing"]),
+        ),
     )
-    sp = scene.particles
-    parts = make_particles(sp.position, sp.radius, sp.density, vel=sp.velocity, dtype=dtype)
-    u0 = tuple(jnp.zeros(grid.shape, dtype) for _ in range(d))
-    state = init(u0, parts, params)
-    return grid, dt, n_sub, n_steps, params, state, free_step, pre_step, n_pre
 
 
 def observe(s):
+    """One sphere's series: t, position, velocity, omega, gap, hydrodynamic
+    force, and the extrema of the vertical velocity over the DEM substeps."""
     p = s.particles
     return {
         "t": s.fluid.t,
@@ -258,74 +198,55 @@ def observe(s):
 
 
 def simulate(scene: Scene, p: dict, progress: bool = True, desc: str = "settling"):
-    """Run the prescribed approach (if any) then the free coupled dynamics."""
-    from ..dem.integrate import make_dem_step  # noqa: F401  (DEM must be importable)
-
-    grid, dt, n_sub, n_steps, params, state, free_step, pre_step, n_pre = make_simulation(scene, p)
-    state, out = run_phases(
-        lambda s: pre_step(s, params),
-        lambda s: free_step(s, params),
-        state,
-        n_pre,
-        n_steps,
-        observe,
-        progress,
-        desc,
-    )
-    info = {"dt": dt, "n_sub": n_sub, "n_pre": n_pre, "grid": grid}
-    return state, out, n_steps, info
+    """Assemble and run ``scene``: ``(state, series, sim)``."""
+    sim = make_simulation(scene)
+    state, series = run_simulation(sim, observe, progress=progress, desc=desc)
+    return state, series, sim
 
 
-def run_phases(pre, free, state, n_pre: int, n_steps: int, obs, progress: bool, desc: str):
-    """``n_pre`` prescribed-approach steps (``pre``, on the particles only), then
-    the free coupled steps (``free``) up to ``n_steps``; the DEM state takes the
-    approach's final positions and velocities. Works unchanged on batched
-    (vmapped) states. Returns ``(state, series)`` with the series concatenated."""
-    import equinox as eqx
-
-    series = []
-    if n_pre > 0:
-        ps = eqx.tree_at(lambda s: s.dem, state, state.dem.particles)
-        ps, s1 = rollout(pre, ps, n_pre, observe=obs, progress=progress, desc=desc + " (approach)")
-        series.append(s1)
-        dem = eqx.tree_at(
-            lambda q: (q.particles.pos, q.particles.vel), state.dem, (ps.dem.pos, ps.dem.vel)
-        )
-        state = eqx.tree_at(lambda s: (s.fluid, s.dem), state, (ps.fluid, dem))
-    state, s2 = rollout(free, state, n_steps - n_pre, observe=obs, progress=progress, desc=desc)
-    series.append(s2)
-    return state, {k: np.concatenate([np.asarray(s[k]) for s in series if s], 0) for k in s2}
-
-
-def base_metrics(series, p: dict) -> dict:
+def base_metrics(series, p: dict, sim=None) -> dict:
     v = -series["velocity"][:, -1]
     vt = float(v.max())
     D, mu = p["diameter"], p["mu"]
-    return {
+    out = {
         "terminal_velocity": vt,
         "reynolds": p["rho_f"] * vt * D / mu,
         "stokes_dry": p["rho_p"] * vt * D / (9 * mu),
         "stokes": (p["rho_p"] + 0.5 * p["rho_f"]) * vt * D / (9 * mu),
         "schiller_naumann": schiller_naumann_velocity(D, p["rho_p"], p["rho_f"], mu),
     }
+    if sim is not None:
+        out.update({"dt": sim.dt, "substeps": sim.n_sub})
+    return out
+
+
+def grid_attrs(sim) -> dict:
+    g = sim.grid
+    return {"spacing": g.spacing, "bc": str(g.bc), "dt": sim.dt, "substeps": sim.n_sub}
 
 
 def run(scene: Scene, p: dict, progress: bool = True) -> RunResult:
-    state, series, n_steps, info = simulate(scene, p, progress, "settling")
-    metrics = base_metrics(series, p)
-    metrics.update({"dt": info["dt"], "substeps": info["n_sub"]})
-    grid = info["grid"]
+    state, series, sim = simulate(scene, p, progress, "settling")
     fields = {f"u{a}": np.asarray(c) for a, c in enumerate(state.fluid.u)}
     fields["p"] = np.asarray(state.fluid.p)
-    attrs = {
-        "spacing": grid.spacing,
-        "bc": str(grid.bc),
-        "dt": info["dt"],
-        "substeps": info["n_sub"],
-    }
-    return RunResult(metrics=metrics, steps=n_steps, series=series, fields=fields, attrs=attrs)
+    return RunResult(
+        metrics=base_metrics(series, p, sim),
+        steps=sim.n_steps,
+        series=series,
+        fields=fields,
+        attrs=grid_attrs(sim),
+    )
 
 
 SPEC = register(
-    SceneSpec("settling", __doc__.splitlines()[0].split(": ", 1)[1], PARAMS, build, run)
+    SceneSpec(
+        "settling",
+        __doc__.splitlines()[0].split(": ", 1)[1],
+        PARAMS,
+        build,
+        run,
+        static_keys=STATIC_KEYS,
+        observe=observe,
+        metrics=base_metrics,
+    )
 )

@@ -91,3 +91,25 @@ PARAMS = (
     DTYPE,
     SOLVER,
 )
+
+#: Parameters every member of a batch must share (they set shapes or statics).
+STATIC_KEYS = (
+    "diameter",
+    "box",
+    "lateral",
+    "top",
+    "resolution",
+    "t_end",
+    "lubrication",
+    "geometry",
+    "dtype",
+    "solver",
+    "forcing",
+    "inertia",
+    "added_mass",
+    "steps_per_tc",
+    "release_height",
+    "release_velocity",
+    "approach_length",
+    "t_c",
+)

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from ibmdem_jax.coupling import CoupledParams, make_coupled_step
+from ibmdem_jax.coupling.models import PrescribedMotion
 from ibmdem_jax.dem import DEMParams, make_particles
 from ibmdem_jax.fluid import FluidParams, StaggeredGrid
 from ibmdem_jax.ibm.volume import volume_field, window_size
@@ -62,7 +63,7 @@ def test_sphere_on_axis_of_cylinder_matches_haberman_sayre(res, tol):
     h = grid.spacing[0]
     t_end = 0.05  # 3 viscous times R_c^2 / nu
     n = int(round(t_end * mu / rho / h**2))  # nu dt / h^2 = 1
-    init, step = make_coupled_step(grid, t_end / n, radius_max=D / 2, motion="prescribed")
+    init, step = make_coupled_step(grid, t_end / n, radius_max=D / 2, motion=PrescribedMotion())
     parts = make_particles(
         np.array([[0.0, 6 * D]]), np.array([D / 2]), np.array([4000.0]), vel=np.array([[0.0, -U]])
     )

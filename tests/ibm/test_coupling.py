@@ -10,15 +10,15 @@ import pytest
 
 from ibmdem_jax.core.driver import rollout
 from ibmdem_jax.coupling import checkpointed_rollout
+from ibmdem_jax.coupling.assemble import make_simulation
 from ibmdem_jax.dem.contact import normal_coeffs
 from ibmdem_jax.scenes import registry
-from ibmdem_jax.scenes.settling import make_simulation
 
 
 def _sim(scene_name="settling", **kw):
     spec = registry.get(scene_name)
     p = spec.resolve(**kw)
-    return p, make_simulation(spec.build(p), p)
+    return p, make_simulation(spec.build(p))
 
 
 @pytest.mark.parametrize("inertia,c_m", [("implicit", 0.0), ("explicit", 0.5)])
@@ -47,7 +47,7 @@ def test_resting_sphere_feels_buoyant_weight_and_stays_put(inertia, c_m):
         inertia=inertia,
         added_mass=c_m,
     )
-    grid, dt, n_sub, _, params, state, free_step, _, _ = sim
+    params, state, free_step = sim.params, sim.state, sim.step
     z0 = float(state.particles.pos[0, -1])
 
     def obs(s):
@@ -108,7 +108,7 @@ def test_gradients_through_coupled_rebound_are_finite(geom):
         lub_separation=0.5,
         **extra,
     )
-    grid, dt, n_sub, _, params, state, free_step, _, _ = sim
+    params, state, free_step = sim.params, sim.state, sim.step
     n = 16
 
     def outputs(x):

@@ -1,0 +1,28 @@
+"""Classic single-sphere correlations (SI units) used to choose time steps and as references.
+
+- Schiller & Naumann (1933) drag, ``C_d = 24/Re (1 + 0.15 Re^0.687)`` for
+  ``Re <= 1000`` (``shared/data/README.md``).
+"""
+
+from __future__ import annotations
+
+#: Standard gravity [m/s^2].
+G = 9.81
+
+
+def schiller_naumann_velocity(D, rho_p, rho_f, mu, g=G):
+    """Unbounded terminal velocity [m/s]: (rho_p - rho_f) V g = C_d (pi D^2/8) rho_f U^2,
+    C_d = 24/Re (1 + 0.15 Re^0.687) (Re <= 1000); fixed-point on U. A light sphere
+    (rho_p < rho_f) rises at the returned (positive) speed."""
+    drho = abs(rho_p - rho_f)
+    u = drho * g * D * D / (18 * mu)
+    for _ in range(200):
+        re = max(rho_f * u * D / mu, 1e-12)
+        u = drho * g * D * D / (18 * mu * (1 + 0.15 * re**0.687))
+    return u
+
+
+def half_poiseuille(z, H, g_along, nu):
+    """Film of depth H on a no-slip bed (z = 0) under a free-slip top, driven by
+    the body force ``g_along`` [m/s^2]: ``u(z) = g_along (H z - z^2/2) / nu`` [m/s]."""
+    return g_along * (H * z - 0.5 * z * z) / nu

@@ -1,0 +1,403 @@
+"""Assemble a run from a :class:`~ibmdem_jax.scene.Scene`: the :class:`Simulation` record.
+
+``make_simulation(scene)`` reads the scene alone (grid, walls, particles,
+contact parameters, gravity, effects, numerics, time control) and composes
+only the effects it lists, in one of three kinds:
+
+- ``coupled`` (``fluid`` and ``ibm``): :func:`.step.make_coupled_step`;
+- ``fluid`` (``fluid`` without ``ibm``): the Navier-Stokes step alone, no DEM;
+- ``dem`` (no ``fluid``): the DEM step alone, no fluid operator is traced.
+
+Effects -> terms: ``advection`` (scheme ``numerics.advection``), ``body_force``
+(the fluid body force: the part of gravity along the periodic axes, see the
+derivation in :mod:`.step`), ``gravity`` (on the particles, with buoyancy
+when a fluid is present), ``wall_contact``, ``pair_contact`` (a cell list
+with overflow detection; the driver reallocates and re-runs the step),
+``friction``, ``rotation``, ``lubrication``. One source for each number: the
+fluid viscosity is the only ``mu`` leaf (eq. (6) reads it), the densities
+are ``params.rho_p``, the contact parameters ``params.dem``.
+
+Time step: ``scene.time.dt`` or ``min(cfl h / u_ref, diffusion_number h^2 /
+nu)``, rounded so that ``t_end`` is a whole number of steps; a DEM-only run
+without ``dt`` takes one contact-resolving step ``t_c / steps_per_tc`` per
+outer step. DEM substeps per outer step: ``dem.substep_count``.
+
+Static (changing recompiles): everything but ``params`` and ``state``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..core.dtypes import use_dtype
+from ..core.results import RESULTS
+from ..dem import DEMParams, make_dem_step, make_particles, run_substeps, substep_count
+from ..dem.from_scene import dem_effects
+from ..dem.pairs import neighbor_list_spec
+from ..dem.simulate import grown_pairs
+from ..dem.space import make_space
+from ..dem.walls import make_walls
+from ..fluid import FluidParams, StaggeredGrid, navier_stokes
+from .models import FreeMotion, PenalisedForcing, PrescribedMotion, ReducedMass
+from .step import CoupledParams, make_coupled_step
+
+KINDS = ("coupled", "fluid", "dem")
+
+
+class Simulation(eqx.Module):
+    """A run assembled from a scene.
+
+    Attributes:
+        kind: ``'coupled'``, ``'fluid'`` or ``'dem'`` (static).
+        effects: the effect names the step composes (static, sorted).
+        grid: the fluid :class:`~ibmdem_jax.fluid.StaggeredGrid` or None (static).
+        dt: outer step [s]; ``n_sub`` DEM substeps per outer step; ``n_steps``
+            outer steps in all, the first ``n_pre`` with prescribed motion (static).
+        params: :class:`~.step.CoupledParams` (the differentiable leaves).
+        state: the initial state (``CoupledState``, ``FluidState`` or ``DEMState``).
+        step: ``step(state, params) -> state`` (static).
+        pre_step: the prescribed-motion step, or None (static).
+        space: the DEM :class:`~ibmdem_jax.dem.Space` or None.
+    """
+
+    kind: str = eqx.field(static=True)
+    effects: tuple = eqx.field(static=True)
+    grid: object = eqx.field(static=True)
+    dt: float = eqx.field(static=True)
+    n_sub: int = eqx.field(static=True)
+    n_steps: int = eqx.field(static=True)
+    n_pre: int = eqx.field(static=True)
+    params: CoupledParams
+    state: object
+    step: Callable = eqx.field(static=True)
+    pre_step: Callable | None = eqx.field(static=True)
+    space: object = None
+
+    def __check_init__(self):
+        if self.kind not in KINDS:
+            raise ValueError(f"kind = {self.kind!r}; choose one of {list(KINDS)}")
+
+    def status(self, state):
+        """:class:`RESULTS` code of a state beyond finiteness: a pair-list overflow."""
+        pairs = _pairs_of(state)
+        if pairs is None:
+            return RESULTS.successful
+        return RESULTS.where(jnp.any(pairs.overflow), RESULTS.neighbor_overflow, RESULTS.successful)
+
+    def recover(self, good, bad, result):
+        """Host: ``good`` with its pair list grown to the sizes ``bad`` needed
+        (histories carried), for a ``neighbor_overflow``; None otherwise."""
+        if not bool(result == RESULTS.neighbor_overflow) or _pairs_of(good) is None:
+            return None
+        dem = good if self.kind == "dem" else good.dem
+        bad_dem = bad if self.kind == "dem" else bad.dem
+        new = grown_pairs(dem, bad_dem.pairs.needed, self.space)
+        return new if self.kind == "dem" else eqx.tree_at(lambda s: s.dem, good, new)
+
+
+def _pairs_of(state):
+    dem = getattr(state, "dem", state)
+    return getattr(dem, "pairs", None)
+
+
+def scene_kind(scene) -> str:
+    fx = scene.effects
+    if "fluid" not in fx:
+        return "dem"
+    return "coupled" if "ibm" in fx else "fluid"
+
+
+def split_gravity(g, periodic) -> tuple[np.ndarray, np.ndarray]:
+    """``(g_h, g_b)``: gravity along the wall-bounded axes (hydrostatic) and
+    along the periodic axes (the fluid body force), see :mod:`.step`."""
+    g = np.asarray(g, float)
+    per = np.asarray(periodic, bool)
+    return np.where(per, 0.0, g), np.where(per, g, 0.0)
+
+
+def natural_dt(scene) -> float:
+    """The scene's own outer step [s] before rounding to whole steps of ``t_end``."""
+    tc = scene.time
+    if tc.dt is not None:
+        return float(tc.dt)
+    if scene.domain is None or scene.fluid is None:
+        if scene.contact is None:
+            raise ValueError("time.dt = None needs a fluid or contact parameters to set it")
+        return float(scene.contact.t_c) / scene.contact.steps_per_tc
+    h = min(scene.domain.spacing)
+    u_ref = tc.u_ref
+    if u_ref is None and scene.particles is not None:
+        u_ref = float(np.max(np.linalg.norm(np.asarray(scene.particles.velocity), axis=-1)))
+    if not u_ref:
+        raise ValueError("time.u_ref = None and the particles are at rest; give time.u_ref [m/s]")
+    return min(tc.cfl * h / u_ref, tc.diffusion_number * h * h / scene.fluid.nu)
+
+
+def _params(scene, dtype, body_force):
+    d = scene.domain.ndim if scene.domain is not None else scene.particles.position.shape[-1]
+    fluid = dem = rho_p = grav = None
+    if scene.fluid is not None:
+        fluid = FluidParams(
+            jnp.asarray(scene.fluid.rho, dtype),
+            jnp.asarray(scene.fluid.mu, dtype),
+            jnp.asarray(body_force, dtype),
+        )
+    c = scene.contact
+    if c is not None:
+        dem = DEMParams(
+            e_max=c.e_max,
+            t_c=c.t_c,
+            mu_c=c.mu_c,
+            kt_ratio=c.kt_ratio,
+            mu=0.0 if scene.fluid is None else None,
+            eta_over_r=c.eta_over_r,
+            lub_cutoff_ratio=c.lub_cutoff_ratio,
+            lub_separation=c.lub_separation,
+            dtype=dtype,
+        )
+    if scene.particles is not None:
+        rho_p = jnp.asarray(scene.particles.density, dtype)
+    g = np.zeros(d) if scene.gravity is None or "gravity" not in scene.effects else scene.gravity.g
+    grav = jnp.asarray(g, dtype)
+    return CoupledParams(fluid, dem, rho_p, grav)
+
+
+def _pair_list(scene, particles, space):
+    c = scene.contact
+    r = np.asarray(scene.particles.radius, float)
+    lub = float(c.lub_cutoff_ratio) * float(r.max()) if "lubrication" in scene.effects else 0.0
+    return neighbor_list_spec(particles.pos, particles.radius, space, lub_cut=lub)
+
+
+def make_simulation(scene, dt: float | None = None, *, pairs: bool | None = None) -> Simulation:
+    """Assemble the run of ``scene`` (module doc).
+
+    Args:
+        scene: a validated :class:`~ibmdem_jax.scene.Scene`.
+        dt: outer step [s] overriding the scene's choice (rounded to whole
+            steps of ``t_end``); a batch passes its members' smallest.
+        pairs: build a cell list (default: when ``pair_contact`` is listed).
+
+    Returns:
+        a :class:`Simulation`.
+    """
+    kind = scene_kind(scene)
+    fx = scene.effects
+    num = scene.numerics
+    dtype = use_dtype(num.dtype)
+    t_end = float(scene.time.t_end)
+    dt = natural_dt(scene) if dt is None else float(dt)
+    n_steps = max(1, int(math.ceil(t_end / dt - 1e-9)))
+    dt = t_end / n_steps
+    contact = scene.contact
+    n_sub = 1
+    if contact is not None and kind != "fluid":
+        n_sub = substep_count(dt, float(contact.t_c), contact.steps_per_tc)
+    elif scene.time.substeps > 1:
+        n_sub = scene.time.substeps
+    grid = space = None
+    body = None
+    if scene.domain is not None:
+        grid = StaggeredGrid.from_domain(scene.domain, scene.domain.geometry)
+        space = make_space(
+            jnp.asarray(grid.lengths, dtype), periodic=scene.domain.periodic, dtype=dtype
+        )
+        g = (
+            scene.gravity.g
+            if (scene.gravity is not None and "gravity" in fx)
+            else np.zeros(grid.ndim)
+        )
+        _, body = split_gravity(g, scene.domain.periodic)
+        if kind != "dem" and np.any(body != 0) and "body_force" not in fx:
+            raise ValueError(
+                f"gravity.g = {np.asarray(g).tolist()} has a component along a periodic axis, "
+                "which no hydrostatic pressure can balance; list the effect 'body_force' "
+                "(the fluid is then driven by that part of gravity)"
+            )
+    params = _params(scene, dtype, body if body is not None else np.zeros(1))
+    effects = tuple(sorted(fx.names))
+    common = dict(effects=effects, grid=grid, dt=dt, n_sub=n_sub, n_steps=n_steps, space=space)
+    if kind == "fluid":
+        return _fluid_simulation(scene, grid, params, dtype, common)
+    if kind == "dem":
+        return _dem_simulation(scene, params, dtype, common, pairs)
+    return _coupled_simulation(scene, grid, space, params, dtype, common, pairs)
+
+
+def _advection(scene):
+    return scene.numerics.advection if "advection" in scene.effects else None
+
+
+def _fluid_simulation(scene, grid, params, dtype, common):
+    init, fstep = navier_stokes(
+        grid,
+        common["dt"],
+        advection_scheme=_advection(scene),
+        diffusion="crank_nicolson",
+        solver=scene.numerics.solver,
+        body_force="body_force" in scene.effects,
+    )
+    state = init(tuple(jnp.zeros(grid.shape, dtype) for _ in range(grid.ndim)))
+
+    def step(s, prm):
+        return fstep(s, prm.fluid)
+
+    return Simulation(
+        "fluid", **common, n_pre=0, params=params, state=state, step=step, pre_step=None
+    )
+
+
+def _walls(scene, dtype):
+    if not scene.walls:
+        return None
+    return make_walls([w.point for w in scene.walls], [w.normal for w in scene.walls], dtype)
+
+
+def _dem_particles(scene, dtype):
+    sp = scene.particles
+    return make_particles(
+        sp.position, sp.radius, sp.density, sp.velocity, sp.omega, np.array(sp.fixed), dtype
+    )
+
+
+def _dem_simulation(scene, params, dtype, common, pairs):
+    from ..dem.from_scene import dem_objects
+
+    particles, walls, space, eff = dem_objects(
+        scene, dtype, coefficients=scene.contact.coefficients
+    )
+    init, dstep = make_dem_step(eff, space, walls)
+    use_pairs = eff.pair_contacts if pairs is None else pairs
+    plist = _pair_list(scene, particles, space) if use_pairs else None
+    state = init(particles, params.dem, plist)
+    n_sub = common["n_sub"]
+    dt_sub = common["dt"] / n_sub
+
+    def step(s, prm):
+        p = s.particles
+        f = (p.mass * (1.0 - p.fixed))[:, None] * prm.gravity
+        s, _ = run_substeps(dstep, s, prm.dem, f, None, dt_sub, n_sub)
+        return s
+
+    common = dict(common, space=space)
+    return Simulation(
+        "dem", **common, n_pre=0, params=params, state=state, step=step, pre_step=None
+    )
+
+
+def _coupled_simulation(scene, grid, space, params, dtype, common, pairs):
+    num = scene.numerics
+    inertia = num.inertia if num.inertia is not None else ReducedMass()
+    forcing = num.forcing if num.forcing is not None else PenalisedForcing()
+    sp = scene.particles
+    inertia.check(float(np.min(sp.density)), float(scene.fluid.rho))
+    eff = dem_effects(scene, coefficients=scene.contact.coefficients)
+    walls = _walls(scene, dtype)
+    opts = dict(
+        radius_max=float(np.max(sp.radius)),
+        advection_scheme=_advection(scene),
+        diffusion="crank_nicolson",
+        solver=num.solver,
+        body_force="body_force" in scene.effects,
+        forcing=forcing,
+    )
+    dt, n_sub = common["dt"], common["n_sub"]
+    init, free_step = make_coupled_step(
+        grid,
+        dt,
+        n_sub=n_sub,
+        motion=FreeMotion(),
+        dem_effects=eff,
+        space=space,
+        walls=walls,
+        inertia=inertia,
+        **opts,
+    )
+    n_pre = 0
+    pre_step = None
+    if scene.time.approach > 0:
+        _, pre_step = make_coupled_step(grid, dt, motion=PrescribedMotion(), **opts)
+        n_pre = min(int(round(float(scene.time.approach) / dt)), common["n_steps"])
+    particles = _dem_particles(scene, dtype)
+    use_pairs = eff.pair_contacts if pairs is None else pairs
+    plist = _pair_list(scene, particles, space) if use_pairs else None
+    u0 = tuple(jnp.zeros(grid.shape, dtype) for _ in range(grid.ndim))
+    state = init(u0, particles, params, plist)
+    return Simulation(
+        "coupled", **common, n_pre=n_pre, params=params, state=state,
+        step=free_step, pre_step=pre_step,
+    )  # fmt: skip
+
+
+def run_simulation(
+    sim: Simulation,
+    observe=None,
+    *,
+    progress: bool = True,
+    desc: str = "run",
+    params=None,
+    state=None,
+    batched: bool = False,
+    every: int = 1,
+    events: list | None = None,
+):
+    """Run ``sim`` (its ``n_pre`` prescribed steps, then the free steps) with the
+    guarded driver (:func:`~ibmdem_jax.core.driver.rollout`): non-finite states
+    stop the run, a pair-list overflow grows the list and re-runs the step.
+
+    ``params``/``state`` override the record's (a batch passes stacked ones,
+    ``batched=True`` vmaps the steps over their leading axis). ``every``:
+    observe after every ``every`` steps (the free phase's step count must be
+    a multiple; a guarded unit is then ``every`` steps). ``events`` collects
+    the driver's recoveries (step, message). Returns ``(state, series)`` with
+    the two phases' series concatenated.
+    """
+    from ..core.driver import rollout
+
+    params = sim.params if params is None else params
+    state = sim.state if state is None else state
+    step, pre = sim.step, sim.pre_step
+    if batched:
+        step, pre = jax.vmap(step), (jax.vmap(pre) if pre is not None else None)
+    n_free = sim.n_steps - sim.n_pre
+    every = int(every)
+    if every < 1 or n_free % every:
+        raise ValueError(f"every = {every} must be >= 1 and divide the {n_free} free steps")
+    if every > 1:
+        one = step
+
+        def step(s, prm):
+            return jax.lax.fori_loop(0, every, lambda i, q: one(q, prm), s)
+
+    series = []
+    if sim.n_pre > 0:
+        ps = eqx.tree_at(lambda s: s.dem, state, state.dem.particles)
+        ps, s1 = rollout(
+            lambda s: pre(s, params), ps, sim.n_pre, observe=observe, progress=progress,
+            desc=desc + " (approach)",
+        )  # fmt: skip
+        series.append(s1)
+        dem = eqx.tree_at(
+            lambda q: (q.particles.pos, q.particles.vel), state.dem, (ps.dem.pos, ps.dem.vel)
+        )
+        state = eqx.tree_at(lambda s: (s.fluid, s.dem), state, (ps.fluid, dem))
+    state, s2 = rollout(
+        lambda s: step(s, params),
+        state,
+        n_free // every,
+        observe=observe,
+        progress=progress,
+        desc=desc,
+        status=None if batched else sim.status,
+        recover=None if batched else sim.recover,
+        events=events,
+    )
+    series.append(s2)
+    out = {k: np.concatenate([np.asarray(s[k]) for s in series if s], 0) for k in s2}
+    return state, out

@@ -1,0 +1,232 @@
+"""Coupling strategies: the choices the coupled step is assembled from.
+
+Each choice is a small ``eqx.Module`` the caller picks, in the manner of
+diffrax's solvers and adjoints; adding a model is a new class, not a new
+branch in the step. Their fields are static (changing one recompiles).
+
+- :class:`InertiaModel`: how the internal fluid of the IBM enters the particle
+  equation, i.e. the density the DEM integrates and the force held over the
+  DEM substeps (derivations in :mod:`.step`):
+
+  - :class:`ReducedMass` — eq. (3)-(4) of Izard et al. 2013: the DEM
+    integrates the reduced density ``rho_p - rho``; explicit in the lagged
+    internal fluid, stable for ``rho_p / rho > 2``;
+  - :class:`MeasuredInternal` — the internal-fluid momentum change measured
+    on the grid (after Uhlmann 2005; Kempe & Froehlich 2012), the DEM on the
+    true mass plus ``added_mass`` x the displaced mass carried through
+    collisions.
+
+- :class:`ForcingModel`: the weight ``beta`` of the direct forcing
+  ``f = beta (u_p - u~)/dt`` (:mod:`ibmdem_jax.ibm.forcing`):
+  :class:`PaperForcing` (``beta = alpha``) or :class:`PenalisedForcing`.
+
+- :class:`Motion`: :class:`FreeMotion` (DEM-integrated) or
+  :class:`PrescribedMotion` (particles move at their given velocity).
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from typing import ClassVar
+
+import equinox as eqx
+import jax
+
+from ..core.validate import check_range
+from ..ibm.forcing import PENALTY_C0, penalty_kappa
+
+
+def sphere_volume(radius):
+    """``(4/3) pi R^3`` [m^3]."""
+    return (4.0 / 3.0) * math.pi * radius**3
+
+
+class HeldForce(eqx.Module):
+    """What an inertia model returns for one outer step: ``f_ext`` (N, d) [N]
+    and ``t_ext`` (N, 3) [N m], held over the DEM substeps, and the
+    hydrodynamic ``force`` (N, d) / ``torque`` (N, 3) it reports."""
+
+    f_ext: jax.Array
+    t_ext: jax.Array
+    force: jax.Array
+    torque: jax.Array
+
+
+class InertiaModel(eqx.Module):
+    """Internal-fluid treatment (abstract). ``needs_internal_momentum`` (static)
+    says whether :meth:`held_force` uses the measured internal momenta."""
+
+    needs_internal_momentum: eqx.AbstractClassVar[bool]
+
+    @abc.abstractmethod
+    def dem_density(self, rho_p, rho_f):
+        """(N,) density [kg/m^3] the DEM integrates."""
+
+    @abc.abstractmethod
+    def held_force(self, i_f, i_t, dmom, p, prev_vel, params, dt) -> HeldForce:
+        """Force and torque held over the DEM substeps.
+
+        ``i_f`` (N, d), ``i_t`` (N, 3): forcing integrals ``int f dV``,
+        ``int r x f dV``; ``dmom``: ``(dM, dL)`` the change over the step of
+        ``int alpha u dV`` and ``int alpha r x u dV`` (or None); ``p``: the
+        particles at the start of the step; ``prev_vel`` (N, d): their
+        velocity one step earlier; ``params``: ``CoupledParams``; ``dt`` [s].
+        """
+
+    @abc.abstractmethod
+    def check(self, rho_p, rho_f) -> None:
+        """Build-time check of the density ratio (``ValueError`` outside the model's range)."""
+
+
+def _gravity_force(p, params):
+    """(rho_p - rho) V g (N, d) [N]: weight minus the buoyancy of the displaced fluid."""
+    vol = sphere_volume(p.radius)
+    return ((params.rho_p - params.fluid.rho) * vol)[:, None] * params.gravity
+
+
+class ReducedMass(InertiaModel):
+    """Eq. (3)-(4) (Izard et al. 2013): DEM on ``rho_p - rho``, held force
+    ``-rho I_F + (rho_p - rho) V g``, torque ``-rho I_T``; reported force
+    ``-rho rho_p/(rho_p - rho) I_F``. Stable for ``rho_p/rho > MIN_RATIO``."""
+
+    needs_internal_momentum: ClassVar[bool] = False
+    MIN_RATIO: ClassVar[float] = 2.0
+
+    def dem_density(self, rho_p, rho_f):
+        return rho_p - rho_f
+
+    def held_force(self, i_f, i_t, dmom, p, prev_vel, params, dt):
+        rho = params.fluid.rho
+        rho_p = eqx.error_if(
+            params.rho_p,
+            params.rho_p <= self.MIN_RATIO * rho,
+            f"rho_p/rho_f must exceed {self.MIN_RATIO} for the eq. (3) coupling",
+        )
+        fac = (-rho * rho_p / (rho_p - rho))[:, None]
+        f_ext = -rho * i_f + _gravity_force(p, params)
+        return HeldForce(f_ext, -rho * i_t, fac * i_f, fac * i_t)
+
+    def check(self, rho_p, rho_f):
+        check_range("rho_p/rho_f", rho_p / rho_f, self.MIN_RATIO, None, lo_open=True)
+
+
+class MeasuredInternal(InertiaModel):
+    """Internal-fluid momentum measured on the grid; DEM on the true mass plus
+    ``added_mass`` (C_M in [0, 1]) x the displaced mass. Held force
+    ``F_s + (rho_p - rho) V g + C_M rho V (U^n - U^{n-1})/dt`` with the
+    dynamic surface force ``F_s = rho dM/dt - rho I_F``; torque
+    ``T_s = rho dL/dt - rho I_T``; reported ``F_s``, ``T_s``."""
+
+    added_mass: float = eqx.field(static=True, default=0.0)
+    needs_internal_momentum: ClassVar[bool] = True
+    MIN_RATIO: ClassVar[float] = 2.0
+
+    def __check_init__(self):
+        check_range("added_mass", self.added_mass, 0.0, 1.0)
+
+    def dem_density(self, rho_p, rho_f):
+        return rho_p + self.added_mass * rho_f
+
+    def held_force(self, i_f, i_t, dmom, p, prev_vel, params, dt):
+        rho = params.fluid.rho
+        dm, dl = dmom
+        drag = -rho * i_f
+        f_s = drag + rho * dm / dt
+        t_s = -rho * i_t + rho * dl / dt
+        f_ext = drag + _gravity_force(p, params) + rho * dm / dt
+        if self.added_mass:
+            acc = (p.vel - prev_vel) / dt
+            f_ext = f_ext + (self.added_mass * rho * sphere_volume(p.radius))[:, None] * acc
+        return HeldForce(f_ext, t_s, f_s, t_s)
+
+    def check(self, rho_p, rho_f):
+        check_range("rho_p/rho_f", rho_p / rho_f, self.MIN_RATIO, None, lo_open=True)
+
+
+class ForcingModel(eqx.Module):
+    """Direct-forcing weight (abstract): :meth:`kappa` gives the per-particle
+    penalisation numbers, or None for the paper's ``beta = alpha``."""
+
+    @abc.abstractmethod
+    def kappa(self, grid, dt, nu, particles):
+        """(N,) penalisation numbers or None."""
+
+
+class PaperForcing(ForcingModel):
+    """``beta = alpha`` (Izard et al. 2013, sec. 2.1)."""
+
+    def kappa(self, grid, dt, nu, particles):
+        return None
+
+
+class PenalisedForcing(ForcingModel):
+    """``beta = 1 - exp(-kappa alpha/(1 - alpha))`` with
+    ``kappa = dt (nu/h^2 + (|V| + R|Omega|)/h) / c0`` (``ibm.forcing``)."""
+
+    c0: float = eqx.field(static=True, default=PENALTY_C0)
+
+    def kappa(self, grid, dt, nu, particles):
+        p = particles
+        return penalty_kappa(grid, dt, nu, p.vel, p.omega, p.radius, self.c0)
+
+
+class Motion(eqx.Module):
+    """How particles move within an outer step (abstract)."""
+
+    integrates: eqx.AbstractClassVar[bool]
+
+
+class FreeMotion(Motion):
+    """Particles integrated by the DEM (``n_sub`` substeps per outer step)."""
+
+    integrates: ClassVar[bool] = True
+
+
+class PrescribedMotion(Motion):
+    """Particles move at their given constant velocity; no DEM is traced."""
+
+    integrates: ClassVar[bool] = False
+
+
+INERTIA = {"implicit": ReducedMass, "explicit": MeasuredInternal}
+FORCING = {"penalised": PenalisedForcing, "paper": PaperForcing}
+
+
+def inertia_model(name: str, added_mass: float = 0.0) -> InertiaModel:
+    """The model for a scene parameter string (``'implicit'`` or ``'explicit'``)."""
+    if name not in INERTIA:
+        raise ValueError(f"inertia = {name!r}; choose one of {sorted(INERTIA)}")
+    if name == "implicit":
+        if added_mass:
+            raise ValueError(
+                f"added_mass = {added_mass!r} needs inertia = 'explicit'; allowed 0 with 'implicit'"
+            )
+        return ReducedMass()
+    return MeasuredInternal(added_mass=float(added_mass))
+
+
+def forcing_model(name: str) -> ForcingModel:
+    """The model for a scene parameter string (``'penalised'`` or ``'paper'``)."""
+    if name not in FORCING:
+        raise ValueError(f"forcing = {name!r}; choose one of {sorted(FORCING)}")
+    return FORCING[name]()
+
+
+__all__ = [
+    "FORCING",
+    "INERTIA",
+    "ForcingModel",
+    "FreeMotion",
+    "HeldForce",
+    "InertiaModel",
+    "MeasuredInternal",
+    "Motion",
+    "PaperForcing",
+    "PenalisedForcing",
+    "PrescribedMotion",
+    "ReducedMass",
+    "forcing_model",
+    "inertia_model",
+    "sphere_volume",
+]

@@ -1,0 +1,442 @@
+"""``inclined-plane``: a granular bed flowing down a slope in a viscous fluid (paper, sec. 4).
+
+Izard, Bonometti & Lacaze 2013, section 4: 250 mobile grains (mean diameter
+D = 5 mm, sizes uniform within +-20 % so that the bed does not crystallise;
+rho_p = 8000 kg/m^3, mu_c = 0.25, e_max = 0.87, t_c = 1e-4 s, eta/R = 4e-4)
+over a bottom layer of fixed grains of the same mean size, in a fluid of
+rho = 1000 kg/m^3, mu = 1 Pa s, on a 22 degree slope. Domain 10 D along the
+slope (x, periodic), 3 D across (y, periodic), 10 D along the bed normal (z:
+no-slip bed at z = 0, free-slip top), D/dx = 10 in every direction. The
+paper calls the bed normal y; here it is z, the last axis.
+
+Gravity ``g = 9.81 (sin th, 0, -cos th)``: its bed-normal part is balanced by
+a hydrostatic pressure, its along-slope part drives the fluid as a body
+force (derivation in ``coupling.step``). The bed is a seeded, reproducible
+dry deposition (:func:`.bed.deposit_bed`) under gravity normal to the bed.
+Switches: ``fluid`` (off: the dry bed, DEM only) and ``grains`` (off: the
+grain-free film, fluid only).
+
+Time step: ``u_ref`` is the grain-free film's surface speed
+``g sin th H^2 / (2 nu)``; ``dt = min(cfl h / u_ref, diffusion_number
+h^2/nu)``, rounded so that the run is a whole number of records of
+``record_every`` steps.
+
+Series (one record every ``record_every`` steps; z at the cell centres):
+
+- ``t`` [s];
+- ``fluid_velocity`` (nz,) [m/s]: the fluid-phase mean of u_x over each
+  plane z, ``(<u> - phi u_s) / (1 - phi)``, where ``<u>`` is the plane mean
+  of the grid velocity (inside grains the IBM velocity is the grains'),
+  ``phi(z)`` the solid area fraction of the plane (all grains) and ``u_s``
+  the area-weighted grain velocity of that plane (fixed grains at rest);
+- ``grain_velocity`` (nz,) [m/s]: the area-weighted mean u_x of the mobile
+  grains cut by each plane (NaN where none is);
+- ``solid_fraction`` (nz,): phi(z);
+- ``fluid_flux`` [m^2/s]: ``int (1 - phi) u_f dz`` per unit width;
+- ``grain_flux`` [m^2/s]: ``int phi_mobile u_s dz`` per unit width;
+- ``bed_height`` [m]: twice the volume-weighted mean height of the mobile
+  grains above the bed (a uniform layer of depth H gives H);
+- ``mean_grain_speed`` [m/s]: mean |U| of the mobile grains;
+- ``max_overlap`` [m]: the largest grain-grain or grain-wall overlap.
+
+Metrics: time averages over the last ``average_fraction`` of the run of the
+fluxes, bed height and profiles; ``grain_free_flux`` (``g sin th H^3/(3 nu)``,
+the analytic film); ``quasi_steady_time`` (the first record after which the
+fluid flux, or the grain flux in a dry run, stays within 5 % of its window
+mean); ``bed_velocity_gap`` and ``bed_velocity_scatter`` (in the bed, the
+mean of |u_f - u_s| over planes and its scatter, the standard deviation over
+the window's records of the plane means); ``max_overlap_ratio`` (largest
+overlap over the records / mean R); ``reallocations`` (pair-list growths,
+each step that overflowed re-run: none lost). Figure ``profiles``: the
+paper's figure 3b, fluid and grain velocity profiles with the grain-free
+half-Poiseuille profile.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax.numpy as jnp
+import numpy as np
+
+from ..correlations import G, half_poiseuille
+from ..coupling.assemble import make_simulation, natural_dt, run_simulation
+from ..coupling.models import forcing_model, inertia_model
+from ..dem.space import displacement
+from ..scene import (
+    Contact,
+    Domain,
+    Effects,
+    Fluid,
+    Gravity,
+    Numerics,
+    Particles,
+    Scene,
+    TimeControl,
+    Wall,
+)
+from .registry import DTYPE, SOLVER, Param, RunResult, SceneSpec, register
+
+PARAMS = (
+    Param("n_grains", 250, "-", "mobile grains", int, 1, 100000),
+    Param("diameter", 5e-3, "m", "mean grain diameter D", float, 0.0, None, lo_open=True),
+    Param("spread", 0.2, "-", "diameters uniform in D (1 +- spread)", float, 0.0, 0.5),
+    Param("rho_p", 8000.0, "kg/m^3", "grain density", float, 0.0, None, lo_open=True),
+    Param("rho_f", 1000.0, "kg/m^3", "fluid density", float, 0.0, None, lo_open=True),
+    Param("mu", 1.0, "Pa s", "fluid dynamic viscosity", float, 0.0, None, lo_open=True),
+    Param("slope", 22.0, "deg", "slope angle theta", float, 0.0, 90.0, hi_open=True),
+    Param("length", 10.0, "D", "domain along the slope (periodic)", float, 0.0, None, True),
+    Param("width", 3.0, "D", "domain across the slope (periodic)", float, 0.0, None, True),
+    Param("height", 10.0, "D", "domain along the bed normal", float, 0.0, None, True),
+    Param("resolution", 10, "-", "cells per mean diameter D/dx", int, 5, 64),
+    Param("fluid", True, "-", "fluid on (off: the dry bed)", bool),
+    Param("grains", True, "-", "grains on (off: the grain-free film)", bool),
+    Param("seed", 0, "-", "seed of the bed deposition", int, 0, None),
+    Param("e_max", 0.87, "-", "dry restitution", float, 0.0, 1.0, lo_open=True),
+    Param("t_c", 1e-4, "s", "contact time", float, 0.0, None, lo_open=True),
+    Param("mu_c", 0.25, "-", "Coulomb friction coefficient", float, 0.0, None),
+    Param("eta", 4e-4, "-", "roughness eta / R of eq. (6)", float, 0.0, None, lo_open=True),
+    Param("lub_cutoff", 0.5, "-", "lubrication cut-off / R", float, 0.0, None, lo_open=True),
+    Param("lub_separation", 0.0, "-", "eq. (6) factor while a gap opens", float, 0.0, 1.0),
+    Param("lubrication", True, "-", "eq. (6) lubrication (with the fluid)", bool),
+    Param("steps_per_tc", 20, "-", "DEM substeps per contact time", int, 1, 1000),
+    Param("t_end", 1.0, "s", "simulated time", float, 0.0, None, lo_open=True),
+    Param("cfl", 0.5, "-", "Courant number on the film speed", float, 0.0, 1.0, lo_open=True),
+    Param("diffusion_number", 1.0, "-", "cap on nu dt / dx^2", float, 0.0, 2.0, lo_open=True),
+    Param("dry_dt", 1e-3, "s", "record interval of a dry run", float, 0.0, None, lo_open=True),
+    Param("record_every", 20, "-", "steps per record", int, 1, 100000),
+    Param("average_fraction", 0.25, "-", "final fraction averaged", float, 0.0, 1.0, True),
+    Param(
+        "inertia", "explicit", "-", "internal-fluid inertia", str, choices=("implicit", "explicit")
+    ),
+    Param("added_mass", 0.5, "-", "C_M carried through collisions", float, 0.0, 1.0),
+    Param("forcing", "penalised", "-", "IBM forcing weight", str, choices=("penalised", "paper")),
+    Param("advection", "central", "-", "advection scheme", str, choices=("central", "van_leer")),
+    DTYPE,
+    SOLVER,
+)
+
+
+def _gravity(p) -> np.ndarray:
+    th = math.radians(p["slope"])
+    return G * np.array([math.sin(th), 0.0, -math.cos(th)])
+
+
+def _lengths(p):
+    D, h = p["diameter"], p["diameter"] / p["resolution"]
+    cells = tuple(max(4, int(round(p[k] * D / h))) for k in ("length", "width", "height"))
+    return tuple(n * h for n in cells), cells
+
+
+def effect_names(p: dict) -> frozenset:
+    """The effects a parameter set calls for (without building the bed)."""
+    fx = {"gravity"}
+    if p["fluid"]:
+        fx |= {"fluid", "advection", "body_force"}
+    if p["grains"]:
+        fx |= {"wall_contact", "pair_contact", "friction", "rotation"}
+        if p["fluid"]:
+            fx.add("ibm")
+            if p["lubrication"]:
+                fx.add("lubrication")
+    if not (p["fluid"] or p["grains"]):
+        raise ValueError("fluid = False and grains = False leave nothing to simulate")
+    return frozenset(fx)
+
+
+def film_speed(p: dict) -> float:
+    """Surface speed of the grain-free film, ``g sin th H^2 / (2 nu)`` [m/s]."""
+    H = _lengths(p)[0][2]
+    return _gravity(p)[0] * H * H / (2 * p["mu"] / p["rho_f"])
+
+
+def build(p: dict) -> Scene:
+    from .bed import deposit_bed
+
+    fx = effect_names(p)
+    lengths, cells = _lengths(p)
+    domain = Domain(
+        lengths, cells, (("periodic",) * 2, ("periodic",) * 2, ("no-slip", "free-slip"))
+    )
+    parts = walls = contact = None
+    if p["grains"]:
+        bed = deposit_bed(
+            n_grains=p["n_grains"],
+            diameter=p["diameter"],
+            spread=p["spread"],
+            box_d=(p["length"], p["width"], p["height"]),
+            rho_p=p["rho_p"],
+            e_max=p["e_max"],
+            t_c=p["t_c"],
+            mu_c=p["mu_c"],
+            seed=p["seed"],
+            steps_per_tc=p["steps_per_tc"],
+        )
+        n = len(bed.radius)
+        parts = Particles(
+            position=np.asarray(bed.position),
+            velocity=np.zeros((n, 3)),
+            omega=np.zeros((n, 3)),
+            radius=np.asarray(bed.radius),
+            density=np.full(n, p["rho_p"]),
+            fixed=tuple(bool(f) for f in bed.fixed),
+        )
+        ez = np.array([0.0, 0.0, 1.0])
+        walls = (Wall(np.zeros(3), ez), Wall(lengths[2] * ez, -ez))
+        contact = Contact(
+            e_max=p["e_max"],
+            t_c=p["t_c"],
+            mu_c=p["mu_c"],
+            eta_over_r=p["eta"],
+            lub_cutoff_ratio=p["lub_cutoff"],
+            lub_separation=p["lub_separation"],
+            steps_per_tc=p["steps_per_tc"],
+        )
+    numerics = Numerics(dtype=p["dtype"], solver=p["solver"], advection=p["advection"])
+    if "ibm" in fx:
+        inertia = inertia_model(p["inertia"], p["added_mass"])
+        inertia.check(p["rho_p"], p["rho_f"])
+        numerics = Numerics(
+            dtype=p["dtype"],
+            solver=p["solver"],
+            advection=p["advection"],
+            inertia=inertia,
+            forcing=forcing_model(p["forcing"]),
+        )
+    time = TimeControl(
+        t_end=p["t_end"],
+        dt=None if p["fluid"] else p["dry_dt"],
+        cfl=p["cfl"],
+        u_ref=film_speed(p),
+        diffusion_number=p["diffusion_number"],
+    )
+    return Scene(
+        name="inclined-plane",
+        effects=Effects(fx),
+        time=time,
+        domain=domain,
+        fluid=Fluid(rho=p["rho_f"], mu=p["mu"]) if p["fluid"] else None,
+        particles=parts,
+        walls=walls or (),
+        gravity=Gravity(_gravity(p)),
+        contact=contact,
+        numerics=numerics,
+    )
+
+
+def record_dt(scene: Scene, k: int) -> float:
+    """The outer step [s]: the scene's own, shortened so that ``t_end`` is a whole
+    number of records of ``k`` steps."""
+    n = math.ceil(scene.time.t_end / natural_dt(scene) - 1e-9)
+    return scene.time.t_end / (math.ceil(n / k) * k)
+
+
+def make_observe(sim, p: dict):
+    """``observe(state) -> dict`` of the module doc's series for ``sim``."""
+    kind = sim.kind
+    lengths, cells = _lengths(p)
+    h = lengths[2] / cells[2]
+    z = (np.arange(cells[2]) + 0.5) * h
+    area = lengths[0] * lengths[1]
+
+    def grains(part, dem):
+        pos, r, vel = part.pos, part.radius, part.vel
+        mobile = ~part.fixed
+        a = jnp.pi * jnp.maximum(r[:, None] ** 2 - (z[None] - pos[:, 2:3]) ** 2, 0.0)  # (N, nz)
+        phi = jnp.sum(a, 0) / area
+        am = jnp.where(mobile[:, None], a, 0.0)
+        mom = jnp.sum(am * vel[:, 0:1], 0) / area  # phi_mobile u_s, fixed grains at rest
+        phim = jnp.sum(am, 0) / area
+        u_s = jnp.where(phim > 0, mom / jnp.where(phim > 0, phim, 1.0), jnp.nan)
+        vol = jnp.where(mobile, r**3, 0.0)
+        out = {
+            "grain_velocity": u_s,
+            "solid_fraction": phi,
+            "grain_flux": jnp.sum(mom) * h,
+            "bed_height": 2 * jnp.sum(vol * pos[:, 2]) / jnp.sum(vol),
+            "mean_grain_speed": jnp.sum(jnp.where(mobile, jnp.linalg.norm(vel, axis=1), 0.0))
+            / jnp.maximum(jnp.sum(mobile), 1),
+            "max_overlap": _max_overlap(dem, sim),
+        }
+        return out, phi, mom
+
+    def observe(s):
+        out = {}
+        if kind == "fluid":
+            out["t"] = s.t
+            u_mix = jnp.mean(s.u[0], axis=(0, 1))
+            out["fluid_velocity"] = u_mix
+            out["fluid_flux"] = jnp.sum(u_mix) * h
+            return out
+        if kind == "dem":
+            out["t"] = s.time
+            g, _, _ = grains(s.particles, s)
+            out.update(g)
+            return out
+        out["t"] = s.fluid.t
+        g, phi, mom = grains(s.particles, s.dem)
+        out.update(g)
+        u_mix = jnp.mean(s.fluid.u[0], axis=(0, 1))
+        liquid = 1.0 - phi
+        u_f = jnp.where(
+            liquid > 0.05, (u_mix - mom) / jnp.where(liquid > 0.05, liquid, 1.0), jnp.nan
+        )
+        out["fluid_velocity"] = u_f
+        out["fluid_flux"] = jnp.sum(u_mix - mom) * h
+        return out
+
+    return observe
+
+
+def _max_overlap(dem, sim):
+    """Largest overlap [m] over the pairs of the list and the walls (0 if none)."""
+    p = dem.particles
+    worst = jnp.zeros((), p.pos.dtype)
+    if dem.pairs is not None:
+        idx = dem.pairs.idx
+        valid = idx[1] < p.n
+        i, j = jnp.where(valid, idx[0], 0), jnp.where(valid, idx[1], 0)
+        dr = displacement(sim.space, p.pos[i], p.pos[j])
+        gap = jnp.linalg.norm(dr, axis=1) - p.radius[i] - p.radius[j]
+        both_fixed = p.fixed[i] & p.fixed[j]
+        worst = jnp.max(jnp.where(valid & ~both_fixed, -gap, 0.0))
+    zl = sim.space.box[2]
+    wall = jnp.maximum(p.radius - p.pos[:, 2], p.pos[:, 2] + p.radius - zl)
+    return jnp.maximum(worst, jnp.max(jnp.where(p.fixed, 0.0, wall)))
+
+
+def _window(series, frac):
+    n = len(series["t"])
+    return max(0, min(n - 1, int(math.floor(n * (1 - frac)))))
+
+
+def quasi_steady_time(t, q, start: int, tol: float = 0.05) -> float:
+    """First time after which ``q`` stays within ``tol`` (relative) of its
+    mean over the records ``[start:]``."""
+    ref = float(np.mean(q[start:]))
+    bad = np.abs(q - ref) > tol * max(abs(ref), 1e-300)
+    if not bad.any():
+        return float(t[0])
+    last = int(np.nonzero(bad)[0][-1])
+    return float(t[min(last + 1, len(t) - 1)])
+
+
+def metrics(series: dict, p: dict, sim, events=()) -> dict:
+    t = np.asarray(series["t"])
+    i0 = _window(series, p["average_fraction"])
+    H = _lengths(p)[0][2]
+    g_along = _gravity(p)[0]
+    nu = p["mu"] / p["rho_f"]
+    out = {"dt": sim.dt, "substeps": sim.n_sub, "records": len(t), "window_start": float(t[i0])}
+    if p["fluid"]:
+        out["grain_free_flux"] = g_along * H**3 / (3 * nu)
+        out["fluid_flux"] = float(np.mean(series["fluid_flux"][i0:]))
+        out["fluid_flux_ratio"] = out["fluid_flux"] / out["grain_free_flux"]
+        out["quasi_steady_time"] = quasi_steady_time(t, series["fluid_flux"], i0)
+        out["max_fluid_velocity"] = float(np.nanmax(np.mean(series["fluid_velocity"][i0:], 0)))
+    if p["grains"]:
+        out["grain_flux"] = float(np.mean(series["grain_flux"][i0:]))
+        out["bed_height"] = float(np.mean(series["bed_height"][i0:]))
+        out["mean_grain_speed"] = float(np.mean(series["mean_grain_speed"][i0:]))
+        out["final_mean_grain_speed"] = float(series["mean_grain_speed"][-1])
+        r_mean = p["diameter"] / 2
+        out["max_overlap_ratio"] = float(np.max(series["max_overlap"])) / r_mean
+        out["reallocations"] = len(events)
+        if not p["fluid"]:
+            out["quasi_steady_time"] = quasi_steady_time(t, series["grain_flux"], i0)
+    if p["fluid"] and p["grains"]:
+        uf = np.asarray(series["fluid_velocity"][i0:])
+        us = np.asarray(series["grain_velocity"][i0:])
+        phi = np.mean(series["solid_fraction"][i0:], 0)
+        z = (np.arange(phi.shape[0]) + 0.5) * H / phi.shape[0]
+        in_bed = (z < out["bed_height"]) & (phi > 0.2) & np.all(np.isfinite(uf), 0)
+        in_bed &= np.all(np.isfinite(us), 0)
+        if in_bed.any():
+            per_record = np.mean(uf[:, in_bed] - us[:, in_bed], 1)
+            out["bed_velocity_gap"] = float(np.mean(np.abs(np.mean(uf - us, 0)[in_bed])))
+            out["bed_velocity_scatter"] = float(np.std(per_record))
+            out["bed_fluid_velocity"] = float(np.mean(uf[:, in_bed]))
+            out["bed_grain_velocity"] = float(np.mean(us[:, in_bed]))
+    return out
+
+
+def profiles_figure(series: dict, p: dict, path) -> None:
+    """The paper's figure 3b: time-averaged velocity profiles along the bed normal."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    i0 = _window(series, p["average_fraction"])
+    H = _lengths(p)[0][2]
+    D = p["diameter"]
+    fig, ax = plt.subplots(figsize=(4.8, 4.2), constrained_layout=True)
+    nz = np.asarray(series["fluid_velocity" if p["fluid"] else "grain_velocity"]).shape[1]
+    z = (np.arange(nz) + 0.5) * H / nz
+    if p["fluid"]:
+        uf = np.nanmean(np.asarray(series["fluid_velocity"][i0:]), 0)
+        ax.plot(uf, z / D, "b-", label="fluid")
+        zz = np.linspace(0, H, 200)
+        u0 = half_poiseuille(zz, H, _gravity(p)[0], p["mu"] / p["rho_f"])
+        ax.plot(u0, zz / D, "r--", label="no grains (half-Poiseuille)")
+    if p["grains"]:
+        with np.errstate(all="ignore"):
+            us = np.nanmean(np.asarray(series["grain_velocity"][i0:]), 0)
+        ax.plot(us, z / D, "ko", ms=3, label="grains")
+    ax.set_xlabel(r"velocity along the slope $u_x$ [m/s]")
+    ax.set_ylabel(r"height above the bed $z / D$")
+    t0, t1 = float(series["t"][i0]), float(series["t"][-1])
+    ax.set_title(f"{p['slope']:g} deg, mean over t = {t0:.2f}-{t1:.2f} s", fontsize=9)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False, fontsize=8)
+    fig.savefig(path, dpi=130, bbox_inches="tight")
+    plt.close(fig)
+
+
+def simulate(scene: Scene, p: dict, progress: bool = True):
+    """Assemble and run: ``(state, series, sim, events)``."""
+    k = p["record_every"]
+    sim = make_simulation(scene, dt=record_dt(scene, k))
+    events: list = []
+    state, series = run_simulation(
+        sim, make_observe(sim, p), progress=progress, desc="inclined-plane", every=k, events=events
+    )
+    return state, series, sim, events
+
+
+def run(scene: Scene, p: dict, progress: bool = True) -> RunResult:
+    state, series, sim, events = simulate(scene, p, progress)
+    m = metrics(series, p, sim, events)
+    fields = {}
+    if sim.kind != "dem":
+        fl = state.fluid if sim.kind == "coupled" else state
+        fields = {f"u{a}": np.asarray(c) for a, c in enumerate(fl.u)}
+    attrs = {"dt": sim.dt, "substeps": sim.n_sub, "record_every": p["record_every"]}
+    if sim.grid is not None:
+        attrs.update({"spacing": sim.grid.spacing, "bc": str(sim.grid.bc)})
+    if sim.kind != "fluid":
+        part = state.particles if sim.kind == "dem" else state.dem.particles
+        fields.update(
+            {
+                "particle_position": np.asarray(part.pos),
+                "particle_velocity": np.asarray(part.vel),
+                "particle_radius": np.asarray(part.radius),
+            }
+        )
+    figures = {"profiles": lambda path: profiles_figure(series, p, path)}
+    return RunResult(
+        metrics=m, steps=sim.n_steps, series=series, fields=fields, attrs=attrs, figures=figures
+    )
+
+
+SPEC = register(
+    SceneSpec(
+        "inclined-plane",
+        __doc__.splitlines()[0].split(": ", 1)[1],
+        PARAMS,
+        build,
+        run,
+        effects=effect_names,
+    )
+)
+
+__all__ = ["PARAMS", "SPEC", "build", "effect_names", "film_speed", "metrics", "run", "simulate"]
