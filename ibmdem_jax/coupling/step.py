@@ -312,7 +312,7 @@ def make_coupled_step(
         return CoupledState(fl, dem, zf, zt, zf, v0, v0, v0)
 
     def _dem_params(params):
-        return eqx.tree_at(lambda q: q.mu, params.dem, params.fluid.mu)
+        return params.dem.with_viscosity(params.fluid.mu)
 
     def step_fn(state: CoupledState, params: CoupledParams) -> CoupledState:
         if free and inertia == "implicit":

@@ -100,6 +100,8 @@ def make_dem_step(effects: Effects, space: Space, walls: Walls | None = None):
 
     ``init_fn(particles, params, pairs=None) -> DEMState`` (``pairs``: a
     :class:`PairList` from ``neighbor_list_spec``; default all pairs).
+    With lubrication, ``params.mu`` must be set (not None; see
+    ``DEMParams.with_viscosity``).
     ``step_fn(state, params, external_force, external_torque, dt) -> DEMState``
     advances one DEM step; external force (N, d) / torque (N, 3) may be None.
     Changing ``effects``, ``space.periodic`` or the number of walls recompiles.
@@ -126,6 +128,13 @@ def make_dem_step(effects: Effects, space: Space, walls: Walls | None = None):
         hist = {k: o.history for k, o in outs.items()}
         return f, t, hist.get("pair"), hist.get("wall")
 
+    def require_viscosity(params):
+        if effects.lubrication and params.mu is None:
+            raise ValueError(
+                "params.mu = None (viscosity supplied by the fluid) with effects.lubrication; "
+                "allowed mu >= 0 [Pa s] (use params.with_viscosity(mu))"
+            )
+
     def context(params, p, dt, f_ext, t_ext):
         khat, ghat = normal_coeffs(params.e_max, params.t_c, effects.coefficients)
         f_ext = jnp.zeros_like(p.vel) if f_ext is None else f_ext
@@ -134,6 +143,7 @@ def make_dem_step(effects: Effects, space: Space, walls: Walls | None = None):
 
     def init_fn(particles: Particles, params: DEMParams, pairs: PairList | None = None) -> DEMState:
         n, d = particles.pos.shape
+        require_viscosity(params)
         if uses_pairs and pairs is None:
             pairs = all_pairs_list(particles.pos)
         if not uses_pairs:
@@ -169,6 +179,7 @@ def make_dem_step(effects: Effects, space: Space, walls: Walls | None = None):
     def step_fn(
         state: DEMState, params: DEMParams, external_force, external_torque, dt
     ) -> DEMState:
+        require_viscosity(params)
         p = state.particles
         ctx = context(params, p, dt, external_force, external_torque)
         bad = ctx.dt <= 0

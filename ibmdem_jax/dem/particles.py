@@ -105,7 +105,9 @@ class DEMParams(eqx.Module):
     - ``t_c`` [s]: binary contact time, > 0
     - ``mu_c``: Coulomb friction coefficient, >= 0
     - ``kt_ratio``: k_t / k_n (paper: 0.2), > 0
-    - ``mu`` [Pa s]: fluid dynamic viscosity for eq. (6), >= 0
+    - ``mu`` [Pa s]: fluid dynamic viscosity for eq. (6), >= 0, or None: the
+      viscosity is supplied by the fluid (``with_viscosity``, as the coupled
+      step does every step); a DEM step with lubrication then refuses it
     - ``eta_over_r``: roughness eta / R (paper: 4e-4), > 0
     - ``lub_cutoff_ratio``: lubrication acts for gap < ratio * R (default 1/2), > 0
     - ``lub_separation``: factor on eq. (6) while the gap opens, in [0, 1]. 1
@@ -123,7 +125,7 @@ class DEMParams(eqx.Module):
     t_c: jax.Array
     mu_c: jax.Array
     kt_ratio: jax.Array
-    mu: jax.Array
+    mu: jax.Array | None
     eta_over_r: jax.Array
     lub_cutoff_ratio: jax.Array
     lub_separation: jax.Array
@@ -144,7 +146,7 @@ class DEMParams(eqx.Module):
             return jnp.asarray(x, dtype) if dtype is not None else jnp.asarray(x)
 
         self.e_max, self.t_c, self.mu_c = conv(e_max), conv(t_c), conv(mu_c)
-        self.kt_ratio, self.mu = conv(kt_ratio), conv(mu)
+        self.kt_ratio, self.mu = conv(kt_ratio), (None if mu is None else conv(mu))
         self.eta_over_r, self.lub_cutoff_ratio = conv(eta_over_r), conv(lub_cutoff_ratio)
         self.lub_separation = conv(lub_separation)
 
@@ -153,10 +155,16 @@ class DEMParams(eqx.Module):
         check_range("t_c", self.t_c, 0.0, None, lo_open=True)
         check_range("mu_c", self.mu_c, 0.0, None)
         check_range("kt_ratio", self.kt_ratio, 0.0, None, lo_open=True)
-        check_range("mu", self.mu, 0.0, None)
+        if self.mu is not None:
+            check_range("mu", self.mu, 0.0, None)
         check_range("eta_over_r", self.eta_over_r, 0.0, None, lo_open=True)
         check_range("lub_cutoff_ratio", self.lub_cutoff_ratio, 0.0, None, lo_open=True)
         check_range("lub_separation", self.lub_separation, 0.0, 1.0)
+
+    def with_viscosity(self, mu) -> DEMParams:
+        """A copy whose ``mu`` leaf is ``mu`` [Pa s] (>= 0; may be traced)."""
+        mu = check_range("mu", jnp.asarray(mu), 0.0, None)
+        return eqx.tree_at(lambda q: q.mu, self, mu, is_leaf=lambda x: x is None)
 
 
 class Effects(eqx.Module):

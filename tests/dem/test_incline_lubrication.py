@@ -155,3 +155,28 @@ def test_lubrication_on_separation_scales_with_lub_separation(sep):
     exact = v0 - sep * c0 / m * np.log((hc + eta) / (2 * eta))
     assert h[-1] > 0.5 * r  # it left the lubrication window
     assert np.max(np.abs(v - exact)) / v0 < 1e-9
+
+
+def test_viscosity_supplied_later():
+    """mu = None (viscosity from the fluid): refused with lubrication until supplied;
+    ``with_viscosity`` sets the leaf; dry runs and the default mu = 0 are unaffected."""
+    assert float(DEMParams().mu) == 0.0
+    params = DEMParams(mu=None, dtype=F64)
+    assert params.mu is None
+    space, walls = make_space([1.0] * 3), make_walls([[0, 0, 0]], [[0, 0, 1]])
+    p = make_particles([[0.0, 0.0, 1.2e-3]], 1e-3, 7800.0, vel=[[0.0, 0.0, -0.1]], dtype=F64)
+    lub = Effects(pair_contacts=False, lubrication=True)
+    init_fn, step_fn = make_dem_step(lub, space, walls)
+    with pytest.raises(ValueError, match="params.mu = None"):
+        init_fn(p, params)
+    wet = params.with_viscosity(0.02)
+    assert float(wet.mu) == 0.02 and params.mu is None  # a copy
+    ref = DEMParams(mu=0.02, dtype=F64)
+    st, st_ref = init_fn(p, wet), init_fn(p, ref)
+    a = step_fn(st, wet, None, None, 5e-6)
+    b = step_fn(st_ref, ref, None, None, 5e-6)
+    assert float(a.particles.vel[0, 2]) == float(b.particles.vel[0, 2])  # same leaf, same step
+    with pytest.raises(ValueError, match="mu = -1"):
+        params.with_viscosity(-1.0)
+    init_dry, _ = make_dem_step(Effects(pair_contacts=False), space, walls)
+    init_dry(p, params)  # no lubrication: the viscosity is not needed
