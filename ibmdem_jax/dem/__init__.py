@@ -12,17 +12,20 @@ Architecture (one file per concern):
 - ``lubrication.py``  eq. (6) coefficients and its path integral
 - ``walls.py``        plane walls and particle-wall terms
 - ``pairs.py``        all-pairs and cell-list neighbour lists (fixed capacity + overflow)
+- ``terms.py``        the common term interface: ``TermOut``, ``StepContext``
 - ``pair_terms.py``   particle-particle terms
 - ``integrate.py``    the DEM step factory ``make_dem_step -> (init_fn, step_fn)``
 - ``simulate.py``     substep scans and the host loop that reallocates on overflow
 - ``diagnostics.py``  energies, momenta, overlaps
+- ``from_scene.py``   DEM objects from a validated scene
 """
 
-from .integrate import DEMState, StepContext, TermOut, make_dem_step
+from .integrate import DEMState, make_dem_step
 from .pairs import PairList, all_pairs_list, neighbor_list_spec
 from .particles import DEMParams, Effects, Particles, make_particles
 from .simulate import rollout_dem, run_substeps, substep_count
 from .space import Space
+from .terms import StepContext, TermOut
 from .walls import Walls
 
 __all__ = [

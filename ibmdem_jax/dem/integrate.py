@@ -17,8 +17,9 @@ error is first order, about 0.18/s for e_max = 0.5, 0.05/s for 0.87 and
 0.015/s for 0.97 (measured in tests/dem/test_collision.py; 20 steps per t_c
 gives < 1 %). The error comes from the step in which F_n reaches zero.
 
-Every physics term has one signature ``term(state, params, ctx) -> TermOut``;
-the factory composes only the terms the effects call for (absent = never traced).
+Every physics term has one signature ``term(state, params, ctx) -> TermOut``
+(``terms.py``); the factory composes only the terms the effects call for
+(absent = never traced).
 """
 
 from __future__ import annotations
@@ -33,35 +34,8 @@ from .pair_terms import make_pair_terms, pair_load
 from .pairs import PairList, all_pairs_list, update_pairs
 from .particles import DEMParams, Effects, Particles
 from .space import Space
+from .terms import StepContext, external_term, sum_terms
 from .walls import Walls, make_wall_terms, wall_load
-
-
-class TermOut(eqx.Module):
-    """Output of a physics term: ``force`` (N, d) [N], ``torque`` (N, 3) [N m] or
-    None, ``history`` (term-owned per-contact spring history) or None, and
-    ``aux``: per-contact (..., 2) (k delta_n / 2 + J_d / dt, J_d / dt) [N] of
-    the drift (implicit terms, J_d the dashpot impulse); the contact term of
-    the same kind uses it for the Coulomb cap (``contact.coulomb_normal``)."""
-
-    force: jax.Array
-    torque: jax.Array | None
-    history: jax.Array | None
-    aux: jax.Array | None = None
-
-
-class StepContext(eqx.Module):
-    """What a term may need besides state and params: ``dt`` [s], the external
-    force (N, d) / torque (N, 3), mass-specific normal coefficients ``khat``
-    [1/s^2] and ``ghat`` [1/s], and the lubrication load (N,) [1/s] or None."""
-
-    dt: jax.Array
-    ext_force: jax.Array
-    ext_torque: jax.Array
-    khat: jax.Array
-    ghat: jax.Array
-    lub_load: jax.Array | None = None
-    pair_dashpot: jax.Array | None = None
-    wall_dashpot: jax.Array | None = None
 
 
 class DEMState(eqx.Module):
@@ -81,18 +55,6 @@ class DEMState(eqx.Module):
 
 def _none(x):
     return x is None
-
-
-def external_term(state, params, ctx) -> TermOut:
-    """External (hydrodynamic, gravity, buoyancy) force and torque, held in ``ctx``."""
-    return TermOut(ctx.ext_force, ctx.ext_torque, None)
-
-
-def _sum(outs, shape, dtype):
-    tot = jnp.zeros(shape, dtype)
-    for o in outs:
-        tot = tot + o
-    return tot
 
 
 def make_dem_step(effects: Effects, space: Space, walls: Walls | None = None):
@@ -121,8 +83,8 @@ def make_dem_step(effects: Effects, space: Space, walls: Walls | None = None):
             outs["pair"] = jax.named_call(pair_contact, name="pair_contact")(state, params, ctx)
         if wall_contact is not None:
             outs["wall"] = jax.named_call(wall_contact, name="wall_contact")(state, params, ctx)
-        f = _sum([o.force for o in outs.values()], p.vel.shape, p.vel.dtype)
-        t = _sum(
+        f = sum_terms([o.force for o in outs.values()], p.vel.shape, p.vel.dtype)
+        t = sum_terms(
             [o.torque for o in outs.values() if o.torque is not None], p.omega.shape, p.vel.dtype
         )
         hist = {k: o.history for k, o in outs.items()}
@@ -215,7 +177,7 @@ def make_dem_step(effects: Effects, space: Space, walls: Walls | None = None):
                 k: jax.named_call(t, name=f"implicit_{k}")(st, params, ctx)
                 for k, t in diss_terms.items()
             }
-            f_d = _sum([o.force for o in outs.values()], p.vel.shape, p.vel.dtype)
+            f_d = sum_terms([o.force for o in outs.values()], p.vel.shape, p.vel.dtype)
             v_h = v_h + dt * f_d * inv_m
             if "pair" in outs:
                 ctx = eqx.tree_at(lambda c: c.pair_dashpot, ctx, outs["pair"].aux, is_leaf=_none)

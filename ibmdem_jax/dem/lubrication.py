@@ -4,9 +4,10 @@
 
 with h the gap, v the (relative) velocity, R the radius (reduced radius
 R_i R_j / (R_i + R_j) for a pair), eta = (eta/R) R and cut = ratio R (R/2 by
-default). The DEM step integrates it implicitly along the drift (see
-:func:`.contact.implicit_normal_speed`); the functions here give its
-coefficients and the explicit force (for reference and tests).
+default), i.e. a linear drag c(h) = c0 / (h + eta) on the normal velocity
+with c0 = 6 pi mu R^2. The DEM step integrates it implicitly along the
+drift (see :func:`.contact.implicit_normal_speed`); the functions here give
+its coefficients and the tapered rate that couples bonds in that solve.
 """
 
 from __future__ import annotations
@@ -22,18 +23,6 @@ def lub_coeffs(params: DEMParams, r_eff):
     """(c0, eta, cut) for radius ``r_eff`` [m]: c0 = 6 pi mu R^2 [kg/s * m]."""
     c0 = 6.0 * math.pi * params.mu * r_eff**2
     return c0, params.eta_over_r * r_eff, params.lub_cutoff_ratio * r_eff
-
-
-def lub_rate(h, lub):
-    """Linear drag coefficient c(h) = c0 / (h + eta) [kg/s] inside 0 < h < cut, else 0."""
-    c0, eta, cut = lub
-    inside = (h > 0) & (h < cut)
-    return jnp.where(inside, c0 / (jnp.clip(h, 0.0, cut) + eta), 0.0)
-
-
-def lub_force(h, v_dot_n, lub):
-    """Explicit eq. (6) magnitude along n [N] (positive = repulsive for approach v.n < 0)."""
-    return -lub_rate(h, lub) * v_dot_n
 
 
 def lub_rate_tapered(h, lub):

@@ -20,7 +20,8 @@ import jax.numpy as jnp
 from .contact import _dot, coulomb_normal, implicit_normal_speed, tangential_update
 from .lubrication import coupling_rate, lub_coeffs, lub_rate_tapered
 from .particles import Effects
-from .space import Space
+from .space import Space, min_image
+from .terms import TermOut
 
 
 def _geometry(state, space: Space, fields=()):
@@ -41,9 +42,7 @@ def _geometry(state, space: Space, fields=()):
     dr = []
     for a in range(d):
         da = gi[a] - gj[a]
-        if space.periodic[a]:
-            da = da - space.box[a] * jnp.round(da / space.box[a])
-        dr.append(da)
+        dr.append(min_image(da, space.box[a]) if space.periodic[a] else da)
     r2 = _dot(dr, dr)  # a reduce: materialised, not re-fused (see contact._dot)
     pos = r2 > 0
     dist = jnp.where(pos, jnp.sqrt(jnp.where(pos, r2, 1.0)), 0.0)
@@ -93,8 +92,6 @@ def _cross(a, b):
 def make_pair_terms(space: Space, effects: Effects):
     """Return ``(dissipation_term, contact_term)`` (None when absent); signature
     ``term(state, params, ctx) -> TermOut`` like every other term."""
-    from .integrate import TermOut
-
     contacts, lubricate = effects.pair_contacts, effects.lubrication
     if not (contacts or lubricate):
         return None, None

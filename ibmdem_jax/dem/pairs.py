@@ -39,7 +39,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..core.validate import check_choice, check_range
-from .space import Space, displacement
+from .space import Space, displacement, min_image
 
 
 class PairList(eqx.Module):
@@ -136,7 +136,7 @@ def build_cell_list(pos, radius, space: Space, plist: PairList) -> PairList:
     for a in range(d):  # component-wise: much faster on CPU than a trailing axis
         da = pos[:, a][:, None] - pos[:, a][js]
         if space.periodic[a]:
-            da = da - space.box[a] * jnp.round(da / space.box[a])
+            da = min_image(da, space.box[a])
         r2 = r2 + da * da
     reach = radius[:, None] + radius[js] + plist.pad
     keep = (cand < n) & (~own_cell | (cand > i)) & (r2 < reach * reach)

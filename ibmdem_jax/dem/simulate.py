@@ -16,7 +16,6 @@ from collections.abc import Callable
 
 import equinox as eqx
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from ..core.validate import check_int, check_range
@@ -130,9 +129,3 @@ def rollout_dem(
     if pieces:
         out = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs, 0), *pieces)
     return state, out
-
-
-def zeros_external(state):
-    """Zero external force (N, d) and torque (N, 3) matching ``state``."""
-    p = state.particles
-    return jnp.zeros_like(p.vel), jnp.zeros_like(p.omega)

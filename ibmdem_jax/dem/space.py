@@ -48,23 +48,19 @@ def make_space(box, periodic=None, origin=None, dtype=jnp.float64) -> Space:
     return Space(box=box, origin=origin, periodic=periodic)
 
 
+def min_image(da, length):
+    """Minimum image da - L round(da / L) of a separation component ``da`` [m]
+    along a periodic axis of length ``length`` = L [m] (arrays broadcast);
+    the result lies in [-L/2, L/2]."""
+    return da - length * jnp.round(da / length)
+
+
 def displacement(space: Space, xi, xj):
     """``xi - xj`` with the minimum image on periodic axes; shapes broadcast, last axis d."""
     dr = xi - xj
     if not any(space.periodic):
         return dr
-    mask = jnp.asarray(space.periodic)
-    img = space.box * jnp.round(dr / space.box)
-    return dr - jnp.where(mask, img, 0.0)
-
-
-def wrap(space: Space, x):
-    """Wrap positions (N, d) into the box along periodic axes."""
-    if not any(space.periodic):
-        return x
-    mask = jnp.asarray(space.periodic)
-    xw = space.origin + jnp.mod(x - space.origin, space.box)
-    return jnp.where(mask, xw, x)
+    return jnp.where(jnp.asarray(space.periodic), min_image(dr, space.box), dr)
 
 
 def safe_norm(v, axis=-1, keepdims=False):
@@ -73,14 +69,6 @@ def safe_norm(v, axis=-1, keepdims=False):
     pos = s > 0
     n = jnp.where(pos, jnp.sqrt(jnp.where(pos, s, 1.0)), 0.0)
     return n if keepdims else jnp.squeeze(n, axis)
-
-
-def safe_unit(v, fallback_axis: int = 0):
-    """``v / |v|`` on the last axis; a fixed unit vector where ``v == 0`` (coincident centres)."""
-    n = safe_norm(v, keepdims=True)
-    pos = n > 0
-    e = jnp.zeros(v.shape[-1], v.dtype).at[fallback_axis].set(1.0)
-    return jnp.where(pos, v / jnp.where(pos, n, 1.0), e), jnp.squeeze(n, -1)
 
 
 def cross(a, b):

@@ -17,6 +17,7 @@ from .contact import coulomb_normal, implicit_normal_speed, tangential_update
 from .lubrication import coupling_rate, lub_coeffs, lub_rate_tapered
 from .particles import Effects
 from .space import cross
+from .terms import TermOut
 
 
 class Walls(eqx.Module):
@@ -63,8 +64,6 @@ def make_wall_terms(walls: Walls, effects: Effects):
 
     Both have the common signature ``term(state, params, ctx) -> TermOut``.
     """
-    from .integrate import TermOut
-
     contacts, lubricate = effects.wall_contacts, effects.lubrication
     if not (contacts or lubricate):
         return None, None
