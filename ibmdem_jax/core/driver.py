@@ -88,8 +88,9 @@ def make_chunk(
 
             state, code = jax.lax.cond(active, advance, lambda s: (s, RESULTS.successful), state)
             n_done = n_done + (active & (code == RESULTS.successful)).astype(jnp.int32)
+            result = RESULTS.where(result == RESULTS.successful, code, result)  # sticky
             obs = observe(state) if observe is not None else {}
-            return (state, n_done, code), obs
+            return (state, n_done, result), obs
 
         init = (state, jnp.int32(0), RESULTS.successful)
         (state, n_done, result), obs = jax.lax.scan(body, init, jnp.arange(chunk))

@@ -78,17 +78,27 @@ class Simulation(eqx.Module):
     step: Callable = eqx.field(static=True)
     pre_step: Callable | None = eqx.field(static=True)
     space: object = None
+    solver: str = eqx.field(static=True, default="fft")
 
     def __check_init__(self):
         if self.kind not in KINDS:
             raise ValueError(f"kind = {self.kind!r}; choose one of {list(KINDS)}")
 
     def status(self, state):
-        """:class:`RESULTS` code of a state beyond finiteness: a pair-list overflow."""
+        """:class:`RESULTS` code of a state beyond finiteness: a pair-list
+        overflow, or (``solver='cg'``) a projected velocity whose divergence
+        ``max|div u| h / max|u|`` exceeds 10x the CG tolerance (the solve
+        stopped at its iteration cap)."""
+        code = RESULTS.successful
         pairs = _pairs_of(state)
-        if pairs is None:
-            return RESULTS.successful
-        return RESULTS.where(jnp.any(pairs.overflow), RESULTS.neighbor_overflow, RESULTS.successful)
+        if pairs is not None:
+            code = RESULTS.where(jnp.any(pairs.overflow), RESULTS.neighbor_overflow, code)
+        if self.solver == "cg" and self.kind != "dem":
+            u = state.u if self.kind == "fluid" else state.fluid.u
+            code = RESULTS.where(
+                _divergence_ratio(u, self.grid) > 10 * _cg_tol(u), RESULTS.cg_not_converged, code
+            )
+        return code
 
     def recover(self, good, bad, result):
         """Host: ``good`` with its pair list grown to the sizes ``bad`` needed
@@ -99,6 +109,19 @@ class Simulation(eqx.Module):
         bad_dem = bad if self.kind == "dem" else bad.dem
         new = grown_pairs(dem, bad_dem.pairs.needed, self.space)
         return new if self.kind == "dem" else eqx.tree_at(lambda s: s.dem, good, new)
+
+
+def _divergence_ratio(u, grid):
+    from ..fluid.operators import divergence
+
+    scale = jnp.maximum(jnp.max(jnp.stack([jnp.max(jnp.abs(c)) for c in u])), 1e-30)
+    return jnp.max(jnp.abs(divergence(u, grid))) * min(grid.spacing) / scale
+
+
+def _cg_tol(u):
+    from ..fluid.poisson import DEFAULT_CG_TOL
+
+    return DEFAULT_CG_TOL[jnp.dtype(u[0].dtype).name]
 
 
 def _pairs_of(state):
@@ -222,7 +245,10 @@ def make_simulation(scene, dt: float | None = None, *, pairs: bool | None = None
             )
     params = _params(scene, dtype, body if body is not None else np.zeros(1))
     effects = tuple(sorted(fx.names))
-    common = dict(effects=effects, grid=grid, dt=dt, n_sub=n_sub, n_steps=n_steps, space=space)
+    common = dict(
+        effects=effects, grid=grid, dt=dt, n_sub=n_sub, n_steps=n_steps, space=space,
+        solver=num.solver,
+    )  # fmt: skip
     if kind == "fluid":
         return _fluid_simulation(scene, grid, params, dtype, common)
     if kind == "dem":

@@ -5,15 +5,27 @@ from __future__ import annotations
 import json
 import pathlib
 
+import numpy as np
+
+#: Scalar series longer than this stay in the HDF5 file only.
+MAX_SUMMARY_RECORDS = 20000
+
 
 def summary_dict(scene: str, params: dict, result, wall_s: float, **extra) -> dict:
-    """Scene name, resolved parameters, metrics, ``steps`` and ``wall_s``."""
+    """Scene name, resolved parameters, metrics, ``steps``, ``wall_s`` and the
+    scalar time series (one value per record, up to ``MAX_SUMMARY_RECORDS``)."""
+    series = {}
+    for k, v in result.series.items():
+        arr = np.asarray(v)
+        if arr.ndim == 1 and arr.shape[0] <= MAX_SUMMARY_RECORDS:
+            series[k] = arr.tolist()
     out = {
         "scene": scene,
         "params": params,
         "metrics": result.metrics,
         "steps": result.steps,
         "wall_s": wall_s,
+        "series": series,
     }
     out.update(extra)
     return out

@@ -61,20 +61,18 @@ import numpy as np
 
 from ..correlations import G, half_poiseuille
 from ..coupling.assemble import make_simulation, natural_dt, run_simulation
-from ..coupling.models import forcing_model, inertia_model
 from ..dem.space import displacement
 from ..scene import (
-    Contact,
     Domain,
     Effects,
     Fluid,
     Gravity,
-    Numerics,
     Particles,
     Scene,
     TimeControl,
     Wall,
 )
+from .common import contact_part, numerics_part
 from .registry import DTYPE, SOLVER, Param, RunResult, SceneSpec, register
 
 PARAMS = (
@@ -183,26 +181,8 @@ def build(p: dict) -> Scene:
         )
         ez = np.array([0.0, 0.0, 1.0])
         walls = (Wall(np.zeros(3), ez), Wall(lengths[2] * ez, -ez))
-        contact = Contact(
-            e_max=p["e_max"],
-            t_c=p["t_c"],
-            mu_c=p["mu_c"],
-            eta_over_r=p["eta"],
-            lub_cutoff_ratio=p["lub_cutoff"],
-            lub_separation=p["lub_separation"],
-            steps_per_tc=p["steps_per_tc"],
-        )
-    numerics = Numerics(dtype=p["dtype"], solver=p["solver"], advection=p["advection"])
-    if "ibm" in fx:
-        inertia = inertia_model(p["inertia"], p["added_mass"])
-        inertia.check(p["rho_p"], p["rho_f"])
-        numerics = Numerics(
-            dtype=p["dtype"],
-            solver=p["solver"],
-            advection=p["advection"],
-            inertia=inertia,
-            forcing=forcing_model(p["forcing"]),
-        )
+        contact = contact_part(p)
+    numerics = numerics_part(p, coupled="ibm" in fx)
     time = TimeControl(
         t_end=p["t_end"],
         dt=None if p["fluid"] else p["dry_dt"],

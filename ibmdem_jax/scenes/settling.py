@@ -55,19 +55,8 @@ import numpy as np
 from ..core.validate import check_range
 from ..correlations import G, schiller_naumann_velocity
 from ..coupling.assemble import make_simulation, run_simulation
-from ..coupling.models import forcing_model, inertia_model
-from ..scene import (
-    Contact,
-    Domain,
-    Effects,
-    Fluid,
-    Gravity,
-    Numerics,
-    Particles,
-    Scene,
-    TimeControl,
-    Wall,
-)
+from ..scene import Domain, Effects, Fluid, Gravity, Particles, Scene, TimeControl, Wall
+from .common import contact_part, numerics_part
 from .registry import RunResult, SceneSpec, register
 from .settling_params import PARAMS, STATIC_KEYS
 
@@ -101,8 +90,7 @@ def _approach_time(p: dict) -> float:
 
 
 def build(p: dict, name: str = "settling") -> Scene:
-    inertia = inertia_model(p["inertia"], p["added_mass"])
-    inertia.check(p["rho_p"], p["rho_f"])
+    numerics = numerics_part(p, coupled=True)
     axi = p.get("geometry", "3d") == "axisymmetric"
     box = axisymmetric_box(p) if axi else tuple(float(x) for x in p["box"])
     d = len(box)
@@ -163,21 +151,8 @@ def build(p: dict, name: str = "settling") -> Scene:
         ),
         walls=tuple(walls),
         gravity=Gravity(-G * np.eye(d)[-1]),
-        contact=Contact(
-            e_max=p["e_max"],
-            t_c=p["t_c"],
-            mu_c=p["mu_c"],
-            eta_over_r=p["eta"],
-            lub_cutoff_ratio=p["lub_cutoff"],
-            lub_separation=p["lub_separation"],
-            steps_per_tc=p["steps_per_tc"],
-        ),
-        numerics=Numerics(
-            dtype=p["dtype"],
-            solver=p["solver"],
-            inertia=inertia,
-            forcing=forcing_model(p["forcing"]),
-        ),
+        contact=contact_part(p),
+        numerics=numerics,
     )
 
 

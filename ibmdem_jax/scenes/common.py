@@ -1,0 +1,33 @@
+"""Scene parts built from resolved parameter dicts, shared by the particle scenes."""
+
+from __future__ import annotations
+
+from ..coupling.models import forcing_model, inertia_model
+from ..scene import Contact, Numerics
+
+
+def contact_part(p: dict) -> Contact:
+    """:class:`~ibmdem_jax.scene.Contact` from ``e_max``, ``t_c``, ``mu_c``, ``eta``,
+    ``lub_cutoff``, ``lub_separation`` and ``steps_per_tc``."""
+    return Contact(
+        e_max=p["e_max"],
+        t_c=p["t_c"],
+        mu_c=p["mu_c"],
+        eta_over_r=p["eta"],
+        lub_cutoff_ratio=p["lub_cutoff"],
+        lub_separation=p["lub_separation"],
+        steps_per_tc=p["steps_per_tc"],
+    )
+
+
+def numerics_part(p: dict, coupled: bool) -> Numerics:
+    """:class:`~ibmdem_jax.scene.Numerics` from ``dtype``, ``solver`` (and
+    ``advection`` if given); a coupled scene also gets its inertia model
+    (``inertia``, ``added_mass``; the density ratio checked against the model's
+    range) and forcing model (``forcing``)."""
+    kw = dict(dtype=p["dtype"], solver=p["solver"], advection=p.get("advection", "central"))
+    if coupled:
+        inertia = inertia_model(p["inertia"], p["added_mass"])
+        inertia.check(p["rho_p"], p["rho_f"])
+        kw.update(inertia=inertia, forcing=forcing_model(p["forcing"]))
+    return Numerics(**kw)
