@@ -3,6 +3,7 @@
     python benchmarks/run.py fluid    [--quick] [--json FILE]
     python benchmarks/run.py dem      [--quick] [--json FILE]
     python benchmarks/run.py accuracy [--quick] [--json FILE]
+    python benchmarks/run.py stopping_angle [--quick] [--json FILE]
 
 Timings use compiled ``lax.scan`` rollouts, warm-up excluded, median of
 several repeats. Results go to ``benchmarks/results/`` unless ``--json`` says
@@ -17,7 +18,7 @@ import sys
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
-SUITES = ("fluid", "dem", "accuracy")
+SUITES = ("fluid", "dem", "accuracy", "stopping_angle")
 
 
 def main(argv: list[str]) -> int:

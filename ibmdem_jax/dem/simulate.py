@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 
@@ -56,8 +57,12 @@ def run_substeps(
     return jax.lax.scan(body, state, None, length=n_sub, unroll=unroll)
 
 
+@functools.lru_cache(maxsize=64)
 def make_chunk_runner(step_fn, chunk: int, observe: Callable | None = None):
-    """Jitted ``(state, params, f_ext, t_ext, dt) -> (state, obs)`` running ``chunk`` steps."""
+    """Jitted ``(state, params, f_ext, t_ext, dt) -> (state, obs)`` running ``chunk`` steps.
+
+    Cached per (``step_fn``, ``chunk``, ``observe``) (by identity), so repeated
+    rollouts with one step function reuse its compiled chunks."""
 
     @eqx.filter_jit
     def run(state, params, f_ext, t_ext, dt):
@@ -81,12 +86,15 @@ def rollout_dem(
     grow: float = 1.5,
     max_retries: int = 8,
     on_realloc: Callable | None = None,
+    until: Callable | None = None,
 ):
     """Run ``n_steps`` steps in chunks; reallocate and replay on pair-list overflow.
 
     Returns ``(state, obs)`` with ``obs`` the observations stacked over steps
     (or None). ``space`` is needed for cell lists. ``on_realloc(old, new)``
     is called with the old and new capacities after each reallocation.
+    ``until(state) -> bool`` is called on the host after each completed chunk;
+    True ends the run there (fewer than ``n_steps`` steps, ``obs`` as far as run).
     """
     check_int("n_steps", n_steps, 0, None)
     check_int("chunk", chunk, 1, None)
@@ -126,6 +134,8 @@ def rollout_dem(
         if obs is not None:
             pieces.append(jax.tree_util.tree_map(np.asarray, obs))
         done += length
+        if until is not None and until(state):
+            break
     out = None
     if pieces:
         out = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs, 0), *pieces)
