@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 
@@ -55,8 +56,12 @@ def run_substeps(
     return jax.lax.scan(body, state, None, length=n_sub, unroll=unroll)
 
 
+@functools.lru_cache(maxsize=64)
 def make_chunk_runner(step_fn, chunk: int, observe: Callable | None = None):
-    """Jitted ``(state, params, f_ext, t_ext, dt) -> (state, obs)`` running ``chunk`` steps."""
+    """Jitted ``(state, params, f_ext, t_ext, dt) -> (state, obs)`` running ``chunk`` steps.
+
+    Cached per (``step_fn``, ``chunk``, ``observe``) (by identity), so repeated
+    rollouts with one step function reuse its compiled chunks."""
 
     @eqx.filter_jit
     def run(state, params, f_ext, t_ext, dt):
