@@ -312,8 +312,9 @@ def make_coupled_step(
         """(int alpha u dV, int alpha r x u dV) over each particle's window."""
         z = jnp.zeros_like(p.vel)
         _, m, l_ = direct_forcing(
-            grid, u, 1.0, p.pos, z, jnp.zeros_like(p.omega), p.radius, W=W, width=width
-        )
+            grid, u, 1.0, p.pos, z, jnp.zeros_like(p.omega), p.radius,
+            W=W, width=width, limit_overlap=False,
+        )  # fmt: skip
         return -m, -l_
 
     def init_fn(u0: tuple, particles: DEMParticles, params: CoupledParams, pairs=None):

@@ -113,6 +113,7 @@ def direct_forcing(
     u_pred: tuple | None = None,
     active=None,
     kappa=None,
+    limit_overlap: bool = True,
 ):
     """Apply the direct forcing of all particles to ``u_star``.
 
@@ -129,6 +130,14 @@ def direct_forcing(
         active: optional ``(N,)`` 0/1 weights (0 switches a particle off).
         kappa: ``None`` (the paper's beta = alpha) or ``(N,)`` penalisation
             numbers (module doc, :func:`penalty_kappa`).
+        limit_overlap: (static; N > 1 only) where the indicators of several
+            particles overlap (grains in contact, their smoothed surfaces
+            within ~w of each other), scale each weight by
+            ``1 / max(1, sum_p beta_p)`` so the combined relaxation
+            ``sum_p beta_p`` of a node never exceeds 1: the node is set to the
+            weighted mean of the particles' rigid velocities instead of being
+            over-corrected (``sum beta > 2`` amplifies ``u~`` at every step).
+            Nodes covered by one particle are unchanged.
 
     Returns:
         ``(u_new, I_F, I_T)``: the forced velocity, ``int f dV`` (N, d) and
@@ -142,10 +151,12 @@ def direct_forcing(
     for a in range(d):
         ua = u_pred[a]
 
-        def one(c, v, w, r, k, a=a, ua=ua):
+        def one(c, v, w, r, k, sc=None, a=a, ua=ua):
             idx, rel, alpha = local_fraction(grid, a, c, r, W, width)
             up = rigid_velocity(a, rel, v, jnp.zeros_like(w) if axi else w)
             beta = alpha if kappa is None else penalised_weight(alpha, k)
+            if sc is not None:
+                beta = beta * sc
             du = beta * (up - gather_window(ua, idx))  # = dt f
             dvol = du * node_volumes(grid, rel, c, r)
             fsum = jnp.sum(dvol) / dt
@@ -157,13 +168,29 @@ def direct_forcing(
             return idx, du, fsum, _torque_of(a, rel, fx)
 
         kap = jnp.zeros_like(radius) if kappa is None else kappa
-        idx, du, fsum, tq = jax.vmap(one)(pos, vel, omega, radius, kap)
+        args = (pos, vel, omega, radius, kap)
+        if limit_overlap and pos.shape[0] > 1:
+            args = args + (_overlap_scale(grid, a, pos, radius, kap, act, W, width, kappa),)
+        idx, du, fsum, tq = jax.vmap(one)(*args)
         du = du * act.reshape((-1,) + (1,) * d)
         out.append(scatter_windows(u_star[a], idx, du))
         # (r, z): the rings' radial forces cancel and there is no torque
         i_f.append(fsum * act * (0.0 if axi and a == 0 else 1.0))
         i_t = i_t + tq * act[:, None] * (0.0 if axi else 1.0)
     return tuple(out), jnp.stack(i_f, axis=-1), i_t
+
+
+def _overlap_scale(grid, a, pos, radius, kap, act, W, width, kappa):
+    """(N, W^d) window factors ``1 / max(1, sum_p beta_p)`` (see ``limit_overlap``)."""
+
+    def weight(c, r, k):
+        idx, _, alpha = local_fraction(grid, a, c, r, W, width)
+        return idx, alpha if kappa is None else penalised_weight(alpha, k)
+
+    idx, beta = jax.vmap(weight)(pos, radius, kap)
+    beta = beta * act.reshape((-1,) + (1,) * grid.ndim)
+    total = scatter_windows(jnp.zeros(grid.shape, beta.dtype), idx, beta)
+    return 1.0 / jnp.maximum(jax.vmap(gather_window, in_axes=(None, 0))(total, idx), 1.0)
 
 
 def penalised_weight(alpha, kappa):

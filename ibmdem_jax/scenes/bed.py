@@ -9,10 +9,9 @@ kg/m^3, e_max = 0.87, t_c = 1e-4 s, mu_c = 0.25; linear spring-dashpot with
 tangential spring k_t = 0.2 k_n and Coulomb limit (sec. 2.2), rotation on,
 no fluid and no lubrication.
 
-The bottom is roughened by a layer of fixed grains (a jittered
-round(L_x/D) x round(L_y/D) lattice, centres at z = R_i, same size law)
-that never move and exert contact forces on mobile grains only (two fixed
-grains may overlap; they exert nothing on each other).
+The bottom is roughened by a layer of fixed grains of the mean diameter (a
+touching round(L_x/D) x round(L_y/D) square lattice, centres at z = D/2)
+that never move and exert contact forces on mobile grains only.
 
 - :func:`deposit_bed`: seeded dry deposition under gravity g = 9.81 m/s^2
   along -z, from a loose lattice column, until the mean grain speed
@@ -41,7 +40,6 @@ from ..dem.walls import make_walls
 
 G = 9.81  # [m/s^2]
 REST_SPEED = 1e-3  # rest threshold on <|v|>, in units of sqrt(g D)
-FIXED_JITTER = 0.05  # fixed-layer jitter, +- in units of D on x and y
 COLUMN_GAP = 1.05  # column lattice spacing / largest diameter
 
 
@@ -95,20 +93,25 @@ def _diameters(rng, n, diameter, spread):
     return rng.uniform((1.0 - spread) * diameter, (1.0 + spread) * diameter, n)
 
 
-def fixed_layer(rng, box, diameter, spread):
-    """Jittered lattice of fixed grains on z = 0: (pos (F, 3), radius (F,)) [m].
+def fixed_layer(rng, box, diameter):
+    """Square lattice of fixed grains on z = 0: (pos (F, 3), radius (F,)) [m].
 
-    round(L_x/D) x round(L_y/D) sites, jitter +- 0.05 D on x and y (small
-    enough that no mobile grain of the size law reaches the wall between
-    four fixed grains), centre heights z = R_i.
+    All of the mean diameter D (the paper fixes grains of D_moy = 5 mm on the
+    bed), round(L_x/D) x round(L_y/D) sites spaced L/round(L/D) (= D for the
+    paper's box), centres at z = R: neighbours touch and never overlap, so
+    their immersed-boundary indicators do not pile up (an overlap of two
+    solid regions would be forced twice). No mobile grain of the size law
+    reaches the wall through the hollow between four of them (a 0.8 D grain
+    rests with its centre 1.06 D above the wall). ``rng`` is unused (the
+    layer is regular) and kept for a uniform signature.
     """
+    del rng
     nx, ny = (max(1, round(box[a] / diameter)) for a in (0, 1))
     gx = (np.arange(nx) + 0.5) * box[0] / nx
     gy = (np.arange(ny) + 0.5) * box[1] / ny
     xy = np.stack(np.meshgrid(gx, gy, indexing="ij"), -1).reshape(-1, 2)
-    xy = xy + rng.uniform(-FIXED_JITTER, FIXED_JITTER, xy.shape) * diameter
-    r = 0.5 * _diameters(rng, len(xy), diameter, spread)
-    return np.column_stack([np.mod(xy, box[:2]), r]), r
+    r = np.full(len(xy), 0.5 * diameter)
+    return np.column_stack([xy, r]), r
 
 
 def column(rng, n, box, diameter, spread, z0):
@@ -254,7 +257,7 @@ def _deposit(
     dt_ = use_dtype(dtype)
     box = np.asarray(box_d, float) * diameter
     rng = np.random.default_rng(seed)
-    fpos, frad = fixed_layer(rng, box, diameter, spread)
+    fpos, frad = fixed_layer(rng, box, diameter)
     dmax = (1.0 + spread) * diameter
     # z0 clears the tallest possible fixed grain, so the deposition box does not depend on seed
     mpos, mrad, top = column(rng, n_grains, box, diameter, spread, z0=1.55 * dmax)

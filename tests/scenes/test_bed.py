@@ -23,7 +23,7 @@ def test_size_law_and_layout():
     """Radii within [(1 - s) D, (1 + s) D] / 2, the fixed layer on z = 0, the column disjoint."""
     rng = np.random.default_rng(3)
     box = np.array([10, 3, 10]) * D
-    fpos, frad = B.fixed_layer(rng, box, D, 0.2)
+    fpos, frad = B.fixed_layer(rng, box, D)
     mpos, mrad, top = B.column(rng, 250, box, D, 0.2, z0=1.55 * 1.2 * D)
     assert len(frad) == 30
     r = np.concatenate([frad, mrad])
@@ -31,6 +31,12 @@ def test_size_law_and_layout():
     # 280 draws of a uniform law: the extremes lie within 2 % of the range of its ends
     assert r.min() < 0.41 * D and r.max() > 0.59 * D
     assert np.allclose(fpos[:, 2], frad)  # resting on the wall
+    assert np.allclose(frad, D / 2)  # the paper's fixed grains: the mean diameter
+    # touching, never overlapping (periodic images included)
+    dr = fpos[:, None] - fpos[None]
+    dr[..., :2] -= box[:2] * np.round(dr[..., :2] / box[:2])
+    dist = np.linalg.norm(dr, axis=-1) + np.eye(len(frad)) * D
+    assert dist.min() >= D * (1 - 1e-12)
     assert np.all((fpos[:, :2] >= 0) & (fpos[:, :2] < box[:2]))
     assert np.all(mpos[:, 2] <= top)
     fixed = np.r_[np.ones(30, bool), np.zeros(250, bool)]
