@@ -88,3 +88,38 @@ def test_hydro_force_factor():
     fac = -1000.0 * 8000.0 / 7000.0
     np.testing.assert_allclose(np.asarray(f), fac * np.asarray(i_f))
     np.testing.assert_allclose(np.asarray(t), fac * np.asarray(i_t))
+
+
+def test_overlapping_indicators_are_not_forced_twice():
+    """Two spheres whose solid regions overlap (here: the same sphere twice,
+    the extreme case), both moving at V, u* = 0, paper weights beta = alpha:
+    without the limit a node inside both is over-corrected to 2 V (a factor
+    |1 - sum beta| = 1 on any error, > 1 with penalised weights near 1); with
+    it a node with sum alpha >= 1 gets exactly V, the rigid velocity, and one
+    with sum alpha < 1 the two weights added (2 alpha V). Particles apart are
+    unaffected: two distant spheres force as each alone (to round-off)."""
+    g, h, W = _setup()
+    zero = tuple(jnp.zeros(g.shape) for _ in range(3))
+    v = jnp.asarray([[0.3, -0.2, 0.1]] * 2)
+    w, r = jnp.zeros((2, 3)), jnp.asarray([0.5, 0.5])
+    pos = jnp.asarray([[1.5, 1.47, 1.52]] * 2)
+    u, _, _ = direct_forcing(g, zero, 0.1, pos, v, w, r, W=W)
+    u2, _, _ = direct_forcing(g, zero, 0.1, pos, v, w, r, W=W, limit_overlap=False)
+    assert float(jnp.max(u[0])) <= 0.3 * (1 + 1e-12)
+    assert abs(float(jnp.max(u2[0])) - 0.6) < 1e-9  # the unlimited double forcing
+    one, _, _ = direct_forcing(g, zero, 0.1, pos[:1], v[:1], w[:1], r[:1], W=W)
+    a1 = np.asarray(one[0]) / 0.3  # the single sphere's alpha on the x faces
+    got = np.asarray(u[0])
+    both = a1 >= 0.5  # sum alpha >= 1: the node is set to the rigid velocity
+    np.testing.assert_allclose(got[both], 0.3, rtol=1e-12)
+    np.testing.assert_allclose(got[~both], 2 * 0.3 * a1[~both], rtol=1e-12, atol=1e-15)
+    apart = jnp.asarray([[0.8, 0.8, 0.8], [2.2, 2.2, 2.2]])
+    ua, ia, _ = direct_forcing(g, zero, 0.1, apart, v, w, r, W=W)
+    for k in range(2):
+        uk, ik, _ = direct_forcing(g, zero, 0.1, apart[k : k + 1], v[:1], w[:1], r[:1], W=W)
+        np.testing.assert_allclose(np.asarray(ia[k]), np.asarray(ik[0]), rtol=1e-12)
+    sum_single = sum(
+        np.asarray(direct_forcing(g, zero, 0.1, apart[k : k + 1], v[:1], w[:1], r[:1], W=W)[0][0])
+        for k in range(2)
+    )
+    np.testing.assert_allclose(np.asarray(ua[0]), sum_single, atol=1e-15)
