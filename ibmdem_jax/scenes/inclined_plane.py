@@ -43,9 +43,13 @@ Metrics: time averages over the last ``average_fraction`` of the run of the
 fluxes, bed height and profiles; ``grain_free_flux`` (``g sin th H^3/(3 nu)``,
 the analytic film); ``quasi_steady_time`` (the first record after which the
 fluid flux, or the grain flux in a dry run, stays within 5 % of its window
-mean); ``bed_velocity_gap`` and ``bed_velocity_scatter`` (in the bed, the
-mean of |u_f - u_s| over planes and its scatter, the standard deviation over
-the window's records of the plane means); ``max_overlap_ratio`` (largest
+mean); in the bed (planes below ``bed_height`` with phi > 0.2), the window
+means of the fluid and grain velocities (``bed_fluid_velocity``,
+``bed_grain_velocity``), their difference ``bed_velocity_difference`` and
+the scatters ``bed_grain_velocity_scatter`` and
+``bed_velocity_difference_scatter`` (standard deviations over the window's
+records of the in-bed grain velocity and of the difference);
+``max_overlap_ratio`` (largest
 overlap over the records / mean R); ``reallocations`` (pair-list growths,
 each step that overflowed re-run: none lost). Figure ``profiles``: the
 paper's figure 3b, fluid and grain velocity profiles with the grain-free
@@ -332,11 +336,12 @@ def metrics(series: dict, p: dict, sim, events=()) -> dict:
         in_bed = (z < out["bed_height"]) & (phi > 0.2) & np.all(np.isfinite(uf), 0)
         in_bed &= np.all(np.isfinite(us), 0)
         if in_bed.any():
-            per_record = np.mean(uf[:, in_bed] - us[:, in_bed], 1)
-            out["bed_velocity_gap"] = float(np.mean(np.abs(np.mean(uf - us, 0)[in_bed])))
-            out["bed_velocity_scatter"] = float(np.std(per_record))
-            out["bed_fluid_velocity"] = float(np.mean(uf[:, in_bed]))
-            out["bed_grain_velocity"] = float(np.mean(us[:, in_bed]))
+            fl, gr = np.mean(uf[:, in_bed], 1), np.mean(us[:, in_bed], 1)  # per record
+            out["bed_fluid_velocity"] = float(np.mean(fl))
+            out["bed_grain_velocity"] = float(np.mean(gr))
+            out["bed_velocity_difference"] = float(np.mean(fl - gr))
+            out["bed_grain_velocity_scatter"] = float(np.std(gr))
+            out["bed_velocity_difference_scatter"] = float(np.std(fl - gr))
     return out
 
 

@@ -89,3 +89,21 @@ def test_dry_bed_moves_on_a_steep_slope_and_not_on_a_gentle_one(kw):
         assert v > 0.05
     else:
         assert v < 1e-3
+
+
+@pytest.mark.slow
+def test_immersed_bed_findings_of_the_paper_on_a_smaller_bed():
+    """The paper's three findings (sec. 4), on a smaller bed: 60 grains on a
+    6 D x 3 D fixed layer, 6 D deep, D/dx = 5, 0.4 s (the film's viscous time
+    4 H^2/(pi^2 nu) over the bed is 0.04 s): the grains move; in the bed the
+    fluid and grain mean velocities agree within the scatter of the grain
+    velocity over the averaging window (its standard deviation over the
+    records); the fluid flux is below the grain-free film's."""
+    p = SPEC.resolve(
+        n_grains=60, resolution=5, length=6.0, width=3.0, height=6.0, t_end=0.4, record_every=20
+    )
+    m = SPEC.run(SPEC.build(p), p, progress=False).metrics
+    assert m["grain_flux"] > 0 and m["mean_grain_speed"] > 1e-2 * math.sqrt(9.81 * 5e-3)
+    assert abs(m["bed_velocity_difference"]) < m["bed_grain_velocity_scatter"]
+    assert m["fluid_flux"] < m["grain_free_flux"]
+    assert m["max_overlap_ratio"] < 0.05
