@@ -12,18 +12,24 @@ top wall at L_z = 10 D). Criterion:
     at rest at theta  <=>  <|v|> < 1e-3 sqrt(g D) at every check of the last
                            REST_WINDOW of the run time T
 
-(<|v|> the mean mobile-grain speed, checked every 5 ms). T = T_RUN: a
-bed below its limit angle relaxes the elastic loads of the tilt and its
-local slips within a few hundredths of a second (t_c = 1e-4 s, the
-gravitational time sqrt(D/g) = 0.023 s), while an avalanche accelerates
-at a fraction of g sin(theta) and passes 0.05 sqrt(g D) within about
-0.1 s; T leaves several times that for a slow start. A run ends early
-once <|v|> > FLOW_SPEED (flowing).
+(<|v|> the mean mobile-grain speed, checked every 5 ms), run time T = T_RUN
+= 1 s. Why 1 s: tilting the freshly deposited bed sets it in motion at every
+angle tried (the packing rearranges: at 14 deg and mu_c = 0.25 <|v|> peaks
+near 0.06 sqrt(g D) in the first 0.1 s), and below the limit angle this
+motion dies out within a few tenths of a second (0.17 s at 14 deg, 0.33 s at
+18 deg; the gravitational time is sqrt(D/g) = 0.023 s), after which <|v|>
+stays near 1e-4 sqrt(g D). Above it the bed accelerates (at 22 deg 0.76
+sqrt(g D) after 0.5 s and growing). T is three times the slowest stop seen,
+and each result records when its bed came to rest (``rest_since_s``) so
+that a stop close to T is visible. A run ends early once <|v|> >
+FLOW_SPEED = 1 sqrt(g D) (an avalanche; the stopping runs peak below 0.2).
 
 theta is bisected on whole degrees in [LO, HI] (rest at LO and flow at HI
 are checked, not assumed); the result is the largest whole degree at which
-the bed comes to rest. Starting from a deposited, static bed this is the
-angle of maximum stability of that packing (the bed is not pre-sheared).
+the bed comes to rest. Starting from a freshly deposited bed, this is the
+largest angle at which the motion set off by the tilt dies out; it is not
+measured on a steady flow brought to a halt (no pre-shear, no hysteresis
+loop).
 22 degrees with mu_c = 0.25 (the paper's inclination, where the dry bed is
 said to stay static) is always run and reported.
 """
@@ -40,9 +46,9 @@ from benchmarks.common import RESULTS, machine, write_json
 
 G, D = 9.81, 5e-3
 REST = 1e-3  # rest threshold, units of sqrt(g D)
-FLOW_SPEED = 0.1  # early end of a flowing run, units of sqrt(g D)
-T_RUN = 0.5  # [s]
-REST_WINDOW = 0.05  # [s]
+FLOW_SPEED = 1.0  # early end of a flowing run, units of sqrt(g D)
+T_RUN = 1.0  # [s]
+REST_WINDOW = 0.1  # [s]
 LO, HI = 10, 40  # bisection bracket [deg]
 PAPER_ANGLE = 22
 
@@ -57,7 +63,10 @@ def tilt(bed, theta, mu_c) -> dict:
     t = run.time
     window = t >= t[-1] - REST_WINDOW - 1e-12
     rest = bool(t[-1] >= T_RUN - 1e-9 and np.all(v[window] < REST))
-    below = np.nonzero(v < REST)[0]
+    above = np.nonzero(v >= REST)[0]
+    since = (
+        0.0 if len(above) == 0 else (float(t[above[-1] + 1]) if above[-1] + 1 < len(t) else None)
+    )
     return {
         "theta_deg": theta,
         "rest": rest,
@@ -65,7 +74,7 @@ def tilt(bed, theta, mu_c) -> dict:
         "final_mean_speed": float(v[-1]),
         "max_mean_speed": float(v.max()),
         "final_mean_vx": float(run.mean_vx[-1] / sg),
-        "first_below_rest_s": float(t[below[0]]) if len(below) else None,
+        "rest_since_s": since,
         "mean_speed_every_10ms": [float(x) for x in v[1::2]],
         "wall_s": run.wall_time,
     }
@@ -133,7 +142,7 @@ def main(argv: list[str]) -> dict:
 
     use_dtype("float64")
     if args.quick:
-        mus, seeds, lo, hi = (0.25,), (0,), 16, 28
+        mus, seeds, lo, hi = (0.25,), (0,), 17, 23
     else:
         mus, seeds, lo, hi = (0.25, 0.5), (0, 1, 2), LO, HI
     t0 = time.perf_counter()

@@ -43,6 +43,7 @@ G = 9.81  # [m/s^2]
 REST_SPEED = 1e-3  # rest threshold on <|v|>, in units of sqrt(g D)
 FIXED_JITTER = 0.05  # fixed-layer jitter, +- in units of D on x and y
 COLUMN_GAP = 1.05  # column lattice spacing / largest diameter
+MAX_OVERLAP = 0.01  # largest overlap / R accepted in a deposited bed
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -60,6 +61,7 @@ class Bed:
     - ``steps``: DEM steps; ``wall_time`` [s]: wall-clock time of the deposition
     - ``speed_history`` (K,) [m/s]: <|v|> of the mobile grains at the checks
     - ``reallocations``: pair-list reallocations (overflow, replayed chunks)
+    - ``e_max``, ``t_c`` [s], ``mu_c``, ``seed``: the deposition's contact law and draw
     """
 
     position: np.ndarray
@@ -75,6 +77,10 @@ class Bed:
     wall_time: float
     speed_history: np.ndarray
     reallocations: int
+    e_max: float
+    t_c: float
+    mu_c: float
+    seed: int
 
     @property
     def n_fixed(self) -> int:
@@ -314,6 +320,12 @@ def _deposit(
             f"{k} grains stick out of L_z = {box[2]:g} m after deposition; "
             f"use fewer than n_grains = {n_grains} grains or a taller box_d"
         )
+    overlap = max_overlap_ratio(pos, radius, fixed, box)
+    if overlap >= MAX_OVERLAP:
+        raise ValueError(
+            f"deposited bed overlaps by {overlap:.3g} R (allowed < {MAX_OVERLAP:g} R); "
+            f"use more steps_per_tc than {steps_per_tc}"
+        )
     history = np.array(speeds)
     for a in (pos, radius, fixed, box, history):
         a.setflags(write=False)
@@ -326,11 +338,15 @@ def _deposit(
         diameter=float(diameter),
         settle_time=steps * dt,
         mean_speed=speeds[-1],
-        max_overlap_ratio=max_overlap_ratio(pos, radius, fixed, box),
+        max_overlap_ratio=overlap,
         steps=steps,
         wall_time=time.perf_counter() - t0,
         speed_history=history,
         reallocations=len(reallocs),
+        e_max=float(e_max),
+        t_c=float(t_c),
+        mu_c=float(mu_c),
+        seed=int(seed),
     )
 
 
@@ -357,7 +373,8 @@ def deposit_bed(
     The run stops at the first check (every ``check_every`` steps) with
     <|v|> < 1e-3 sqrt(g D) over the mobile grains, at most after ``t_max``
     [s] (RuntimeError if not at rest by then). Raises ValueError when a grain
-    sticks out of L_z. ``strategy``: pair list, "cell" or "all".
+    sticks out of L_z (z_i + R_i >= L_z) or an overlap reaches 1 % of R.
+    ``strategy``: pair list, "cell" or "all".
     Results are cached per argument tuple (the arrays are read-only).
     """
     return _deposit(
@@ -378,7 +395,8 @@ def deposit_bed(
     )
 
 
-class TiltRun(eqx.Module):
+@dataclasses.dataclass(frozen=True, eq=False)
+class TiltRun:
     """Result of :func:`tilt_bed`: ``time`` (K,) [s] and ``mean_speed`` (K,) [m/s]
     (<|v|> of the mobile grains), ``mean_vx`` (K,) [m/s] (downslope mean
     velocity) at the checks, ``state`` the final DEM state, ``wall_time`` [s]."""
@@ -395,23 +413,29 @@ def tilt_bed(
     theta_deg: float,
     *,
     t_end: float = 0.5,
-    e_max: float = 0.87,
-    t_c: float = 1e-4,
-    mu_c: float = 0.25,
+    e_max: float | None = None,
+    t_c: float | None = None,
+    mu_c: float | None = None,
     steps_per_tc: int = 20,
     dtype: str = "float64",
     strategy: str = "cell",
     check_every: int = 1000,
     stop_above: float | None = None,
 ) -> TiltRun:
-    """Run ``bed`` (from rest) with gravity tilted by ``theta_deg`` for ``t_end`` [s].
+    """Run ``bed`` with gravity g = 9.81 (sin theta, 0, -cos theta) for ``t_end`` [s].
 
-    Walls z = 0 (normal +z) and z = L_z (normal -z); x, y periodic. The mean
-    speed is recorded every ``check_every`` steps; the run ends early once
-    it exceeds ``stop_above`` [m/s] (None: never).
+    Walls z = 0 (normal +z) and z = L_z (normal -z); x, y periodic. The run
+    starts from the deposited positions at rest, with zero tangential spring
+    histories (the deposition's are not kept; friction reloads within a few
+    contact times). ``e_max``, ``t_c``, ``mu_c`` default to the bed's. The
+    mean speed is recorded every ``check_every`` steps; the run ends early
+    once it exceeds ``stop_above`` [m/s] (None: never).
     """
     t0 = time.perf_counter()
     dt_ = use_dtype(dtype)
+    e_max = bed.e_max if e_max is None else e_max
+    t_c = bed.t_c if t_c is None else t_c
+    mu_c = bed.mu_c if mu_c is None else mu_c
     params = DEMParams(e_max=e_max, t_c=t_c, mu_c=mu_c, dtype=dt_)
     walls_z = ((0.0, 1.0), (float(bed.box[2]), -1.0))
     state, step_fn, space = _assemble(
