@@ -137,6 +137,9 @@ def main(argv: list[str]) -> dict:
     ap = argparse.ArgumentParser(prog="benchmarks/run.py stopping_angle")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--json", default=str(RESULTS / "stopping_angle.json"))
+    ap.add_argument("--mu", type=float, nargs="+", help="friction coefficients (default 0.25 0.5)")
+    ap.add_argument("--seeds", type=int, nargs="+", help="deposition seeds (default 0 1 2)")
+    ap.add_argument("--bracket", type=int, nargs=2, metavar=("LO", "HI"), help="[deg]")
     args = ap.parse_args(argv)
     from ibmdem_jax.core.dtypes import use_dtype
 
@@ -145,6 +148,9 @@ def main(argv: list[str]) -> dict:
         mus, seeds, lo, hi = (0.25,), (0,), 17, 23
     else:
         mus, seeds, lo, hi = (0.25, 0.5), (0, 1, 2), LO, HI
+    mus = tuple(args.mu) if args.mu else mus
+    seeds = tuple(args.seeds) if args.seeds else seeds
+    lo, hi = args.bracket if args.bracket else (lo, hi)
     t0 = time.perf_counter()
 
     def log(msg):

@@ -34,8 +34,10 @@ Series (one record every ``record_every`` steps; z at the cell centres):
 - ``solid_fraction`` (nz,): phi(z);
 - ``fluid_flux`` [m^2/s]: ``int (1 - phi) u_f dz`` per unit width;
 - ``grain_flux`` [m^2/s]: ``int phi_mobile u_s dz`` per unit width;
-- ``bed_height`` [m]: twice the volume-weighted mean height of the mobile
-  grains above the bed (a uniform layer of depth H gives H);
+- ``bed_height`` [m]: the top of the highest plane whose solid fraction is
+  at least ``BED_FRACTION`` = 0.25 (the packed bed holds ~0.55; one grain
+  alone cuts at most 0.026 of a 10 D x 3 D plane, so saltating grains do not
+  count);
 - ``mean_grain_speed`` [m/s]: mean |U| of the mobile grains;
 - ``max_overlap`` [m]: the largest grain-grain or grain-wall overlap.
 
@@ -78,6 +80,9 @@ from ..scene import (
 )
 from .common import contact_part, numerics_part
 from .registry import DTYPE, SOLVER, Param, RunResult, SceneSpec, register
+
+#: Solid fraction of a plane that counts as bed (``bed_height``).
+BED_FRACTION = 0.25
 
 PARAMS = (
     Param("n_grains", 250, "-", "mobile grains", int, 1, 100000),
@@ -232,12 +237,11 @@ def make_observe(sim, p: dict):
         mom = jnp.sum(am * vel[:, 0:1], 0) / area  # phi_mobile u_s, fixed grains at rest
         phim = jnp.sum(am, 0) / area
         u_s = jnp.where(phim > 0, mom / jnp.where(phim > 0, phim, 1.0), jnp.nan)
-        vol = jnp.where(mobile, r**3, 0.0)
         out = {
             "grain_velocity": u_s,
             "solid_fraction": phi,
             "grain_flux": jnp.sum(mom) * h,
-            "bed_height": 2 * jnp.sum(vol * pos[:, 2]) / jnp.sum(vol),
+            "bed_height": jnp.max(jnp.where(phi >= BED_FRACTION, z + 0.5 * h, 0.0)),
             "mean_grain_speed": jnp.sum(jnp.where(mobile, jnp.linalg.norm(vel, axis=1), 0.0))
             / jnp.maximum(jnp.sum(mobile), 1),
             "max_overlap": _max_overlap(dem, sim),
@@ -355,25 +359,39 @@ def profiles_figure(series: dict, p: dict, path) -> None:
     i0 = _window(series, p["average_fraction"])
     H = _lengths(p)[0][2]
     D = p["diameter"]
-    fig, ax = plt.subplots(figsize=(4.8, 4.2), constrained_layout=True)
+    fig, axes = plt.subplots(1, 2 if p["fluid"] else 1, figsize=(8.4, 4.2), squeeze=False)
+    axes = axes[0]
     nz = np.asarray(series["fluid_velocity" if p["fluid"] else "grain_velocity"]).shape[1]
     z = (np.arange(nz) + 0.5) * H / nz
+    uf = us = None
     if p["fluid"]:
         uf = np.nanmean(np.asarray(series["fluid_velocity"][i0:]), 0)
-        ax.plot(uf, z / D, "b-", label="fluid")
-        zz = np.linspace(0, H, 200)
-        u0 = half_poiseuille(zz, H, _gravity(p)[0], p["mu"] / p["rho_f"])
-        ax.plot(u0, zz / D, "r--", label="no grains (half-Poiseuille)")
     if p["grains"]:
         with np.errstate(all="ignore"):
             us = np.nanmean(np.asarray(series["grain_velocity"][i0:]), 0)
-        ax.plot(us, z / D, "ko", ms=3, label="grains")
-    ax.set_xlabel(r"velocity along the slope $u_x$ [m/s]")
-    ax.set_ylabel(r"height above the bed $z / D$")
+    ax = axes[0]
+    if uf is not None:
+        ax.plot(uf, z / D, "b-", label="fluid")
+    if us is not None:
+        ax.plot(us, z / D, "ko", ms=3, mfc="none", label="grains")
+    ax.set_xlabel(r"mean velocity along the slope $u_x$ [m/s]")
+    ax.set_ylabel(r"height above the bottom wall $z / D$")
     t0, t1 = float(series["t"][i0]), float(series["t"][-1])
-    ax.set_title(f"{p['slope']:g} deg, mean over t = {t0:.2f}-{t1:.2f} s", fontsize=9)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False, fontsize=8)
-    fig.savefig(path, dpi=130, bbox_inches="tight")
+    ax.set_title(f"(a) {p['slope']:g} deg, mean over t = {t0:.2f}-{t1:.2f} s", fontsize=9)
+    ax.legend(loc="upper left", frameon=False, fontsize=8)
+    if p["fluid"]:
+        ax = axes[1]
+        zz = np.linspace(0.5 * H / nz, H, 200)
+        u0 = half_poiseuille(zz, H, _gravity(p)[0], p["mu"] / p["rho_f"])
+        ax.semilogx(u0, zz / D, "r--", label="no grains (half-Poiseuille)")
+        if uf is not None:
+            ok = uf > 0
+            ax.semilogx(uf[ok], z[ok] / D, "b-", label="fluid, with grains")
+        ax.set_xlabel(r"$u_x$ [m/s] (log scale)")
+        ax.set_title("(b) with and without grains", fontsize=9)
+        ax.legend(loc="upper left", frameon=False, fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
     plt.close(fig)
 
 

@@ -101,3 +101,24 @@ def test_scene_effects_are_listed_and_match_the_assembly():
     spec = registry.get("rebound")
     p = spec.resolve(resolution=6, t_end=0.05)
     assert make_simulation(spec.build(p)).effects == spec.effect_names(p)
+
+
+def test_status_flags_an_unconverged_projection():
+    """With ``solver='cg'`` the run's status flags a velocity whose divergence
+    exceeds 10x the CG tolerance (the solve stopped at its cap) and passes
+    a projected one."""
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    from ibmdem_jax.core.results import RESULTS
+
+    spec = registry.get("inclined-plane")
+    p = spec.resolve(grains=False, solver="cg", **SMALL_BED)
+    sim = make_simulation(spec.build(p))
+    state = jax.jit(sim.step)(sim.state, sim.params)
+    assert bool(sim.status(state) == RESULTS.successful)
+    rng = np.random.default_rng(0)
+    rough = tuple(jnp.asarray(rng.normal(size=c.shape)) for c in state.u)
+    bad = type(state)(rough, state.p, state.rate_prev, state.t, state.step)
+    assert bool(sim.status(bad) == RESULTS.cg_not_converged)
