@@ -246,9 +246,14 @@ def make_simulation(scene, dt: float | None = None, *, pairs: bool | None = None
     params = _params(scene, dtype, body if body is not None else np.zeros(1))
     effects = tuple(sorted(fx.names))
     common = dict(
-        effects=effects, grid=grid, dt=dt, n_sub=n_sub, n_steps=n_steps, space=space,
+        effects=effects,
+        grid=grid,
+        dt=dt,
+        n_sub=n_sub,
+        n_steps=n_steps,
+        space=space,
         solver=num.solver,
-    )  # fmt: skip
+    )
     if kind == "fluid":
         return _fluid_simulation(scene, grid, params, dtype, common)
     if kind == "dem":
@@ -356,9 +361,14 @@ def _coupled_simulation(scene, grid, space, params, dtype, common, pairs):
     u0 = tuple(jnp.zeros(grid.shape, dtype) for _ in range(grid.ndim))
     state = init(u0, particles, params, plist)
     return Simulation(
-        "coupled", **common, n_pre=n_pre, params=params, state=state,
-        step=free_step, pre_step=pre_step,
-    )  # fmt: skip
+        "coupled",
+        **common,
+        n_pre=n_pre,
+        params=params,
+        state=state,
+        step=free_step,
+        pre_step=pre_step,
+    )
 
 
 def run_simulation(
@@ -405,9 +415,13 @@ def run_simulation(
     if sim.n_pre > 0:
         ps = eqx.tree_at(lambda s: s.dem, state, state.dem.particles)
         ps, s1 = rollout(
-            lambda s: pre(s, params), ps, sim.n_pre, observe=observe, progress=progress,
+            lambda s: pre(s, params),
+            ps,
+            sim.n_pre,
+            observe=observe,
+            progress=progress,
             desc=desc + " (approach)",
-        )  # fmt: skip
+        )
         series.append(s1)
         dem = eqx.tree_at(
             lambda q: (q.particles.pos, q.particles.vel), state.dem, (ps.dem.pos, ps.dem.vel)

@@ -275,9 +275,18 @@ def make_coupled_step(
 
         def force(u, up):
             return direct_forcing(
-                grid, u, dt_stage, p.pos, p.vel, p.omega, p.radius,
-                W=W, width=width, u_pred=up, kappa=kappa,
-            )  # fmt: skip
+                grid,
+                u,
+                dt_stage,
+                p.pos,
+                p.vel,
+                p.omega,
+                p.radius,
+                W=W,
+                width=width,
+                u_pred=up,
+                kappa=kappa,
+            )
 
         if implicit_forcing:
             # first pass: the forcing increment enters the Crank-Nicolson solve
@@ -312,9 +321,17 @@ def make_coupled_step(
         """(int alpha u dV, int alpha r x u dV) over each particle's window."""
         z = jnp.zeros_like(p.vel)
         _, m, l_ = direct_forcing(
-            grid, u, 1.0, p.pos, z, jnp.zeros_like(p.omega), p.radius,
-            W=W, width=width, limit_overlap=False,
-        )  # fmt: skip
+            grid,
+            u,
+            1.0,
+            p.pos,
+            z,
+            jnp.zeros_like(p.omega),
+            p.radius,
+            W=W,
+            width=width,
+            limit_overlap=False,
+        )
         return -m, -l_
 
     def init_fn(u0: tuple, particles: DEMParticles, params: CoupledParams, pairs=None):

@@ -50,8 +50,9 @@ def test_recovered_run_rejects_the_failing_step_and_keeps_records_aligned(chunk)
 def test_unrecovered_code_stops_with_the_last_good_state():
     step, status, _ = _counter()
     with pytest.raises(SimulationError, match="neighbour list") as err:
-        rollout(step, (jnp.float64(0.0), jnp.float64(5.0)), 20, chunk=4, progress=False,
-                status=status)  # fmt: skip
+        rollout(
+            step, (jnp.float64(0.0), jnp.float64(5.0)), 20, chunk=4, progress=False, status=status
+        )
     assert err.value.step == 6 and float(err.value.last_good_state[0]) == 5
 
 
