@@ -33,7 +33,7 @@ import time
 
 import numpy as np
 
-from ibmdem_jax.data import GONDRET_CASES, load_gondret, trajectory_restitution
+from ibmdem_jax.data import GONDRET_CASES, load_gondret, measured_rebound
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -44,10 +44,7 @@ PAPER = dict(inertia="implicit", added_mass=0.0, lub_separation=1.0)
 
 def measured_apex(st: int) -> float:
     """First rebound apex [m] of the digitised Gondret trajectory."""
-    t, g = load_gondret(st)
-    gg = g[t > 0]
-    low = np.nonzero((gg[1:] < gg[:-1]) & (gg[1:] < 0.05 * gg.max()))[0]
-    return float(gg[: low[0] + 1 if low.size else len(gg)].max())
+    return measured_rebound(st)["apex_gap"]
 
 
 def rebound_params(st: int, resolution: int, geometry="3d", width=4.0, **extra) -> dict:
@@ -162,9 +159,7 @@ def run_case(case: dict) -> dict:
         out["gap_rms_over_D"] = gap_misfit(
             case["st"], m["t_contact"], res.series["t"], res.series["gap"]
         )
-        out["trajectory_restitution"] = trajectory_restitution(
-            case["st"], m["t_contact"], res.series["t"], res.series["gap"]
-        )
+        out["measured_restitution"] = measured_rebound(case["st"])["restitution"]
         if case.get("series"):
             out["series"] = {k: np.asarray(res.series[k]).tolist() for k in ("t", "gap")}
     elif not case.get("extra"):  # the reference holds for the default set-up only

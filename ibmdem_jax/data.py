@@ -1,19 +1,21 @@
 """Reference data: Gondret, Lance & Petit (2002) rebound experiments.
 
 Steel spheres (rho_p = 7800 kg/m^3, e_dry = 0.97) bouncing on a wall in
-silicone oil; fluid properties from ``../shared/data/README.md``. Two
-trajectories (gap vs time) are digitised in ``../shared/data/gondret2002/``.
+silicone oil. Two trajectories (gap vs time) ship with the package
+(``ibmdem_jax/_data/gondret2002/``, source and units in its README) and are
+read with :mod:`importlib.resources`; nothing is read from outside the
+installed package.
 
-``experimental_restitution`` reads the rebound speed off a trajectory: a
-quadratic fitted to the first three points after contact, differentiated at
-the first point (the sphere decelerates under gravity and drag right after
-leaving the wall, so this is the speed "just after contact" of the paper).
+``measured_rebound(st)`` reads the measured impact and rebound velocities,
+restitution and first apex off a trajectory with
+:func:`ibmdem_jax.observables.measure`, the function that reads the
+simulated ones (like with like). The St = 27 record starts after the
+impact, so its impact velocity is the paper's stated ``u_in``.
 """
 
 from __future__ import annotations
 
-import os
-import pathlib
+from importlib import resources
 
 import numpy as np
 
@@ -29,49 +31,44 @@ GONDRET_CASES = {
     742: dict(diameter=5e-3, rho_f=920.0, mu=0.005, u_in=0.857, file=None),
 }
 
-
-def shared_dir() -> pathlib.Path:
-    """``$IBMDEM_SHARED`` or ``../shared`` next to the repository."""
-    env = os.environ.get("IBMDEM_SHARED")
-    if env:
-        return pathlib.Path(env)
-    return pathlib.Path(__file__).resolve().parents[2] / "shared"
+#: Stokes numbers with a digitised trajectory.
+TRAJECTORIES = tuple(st for st, c in GONDRET_CASES.items() if c["file"])
 
 
-def load_gondret(st: int, shared: pathlib.Path | None = None) -> tuple[np.ndarray, np.ndarray]:
+def data_file(*parts: str):
+    """A file shipped in ``ibmdem_jax/_data`` (a :class:`importlib.resources` path)."""
+    path = resources.files("ibmdem_jax").joinpath("_data", *parts)
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"package data {'/'.join(parts)!r} is missing from {path}; reinstall ibmdem_jax"
+        )
+    return path
+
+
+def load_gondret(st: int) -> tuple[np.ndarray, np.ndarray]:
     """``(t [s], gap [m])`` of the digitised trajectory for St = 27 or 152."""
-    name = GONDRET_CASES[st]["file"]
-    if name is None:
-        raise ValueError(f"st = {st}: no digitised trajectory; available [27, 152]")
-    path = (shared or shared_dir()) / "data" / "gondret2002" / name
-    data = np.loadtxt(path, delimiter=",")
+    if st not in GONDRET_CASES or GONDRET_CASES[st]["file"] is None:
+        raise ValueError(f"st = {st!r}: no digitised trajectory; available {list(TRAJECTORIES)}")
+    with data_file("gondret2002", GONDRET_CASES[st]["file"]).open() as fh:
+        data = np.loadtxt(fh, delimiter=",")
     return data[:, 0], data[:, 1]
 
 
-def experimental_restitution(st: int, shared: pathlib.Path | None = None) -> float:
-    """Effective restitution v_rebound / u_in read off the trajectory (module doc)."""
-    t, gap = load_gondret(st, shared)
-    rising = np.nonzero(np.diff(gap) > 0)[0]
-    first = int(rising[0]) if rising.size else 0  # contact: the first local minimum
-    tt, gg = t[first : first + 3], gap[first : first + 3]
-    c = np.polyfit(tt - tt[0], gg, 2)
-    return float(c[1] / GONDRET_CASES[st]["u_in"])
+def measured_rebound(st: int) -> dict:
+    """The measured rebound read off the trajectory (module doc): keys of
+    :func:`~ibmdem_jax.observables.measure`, with ``impact_velocity`` the
+    stated ``u_in`` (and ``restitution`` recomputed) where the record holds
+    no approach."""
+    from .observables import measure
+
+    t, gap = load_gondret(st)
+    m = measure(t, gap)
+    if not np.isfinite(m["impact_velocity"]):
+        m["impact_velocity"] = GONDRET_CASES[st]["u_in"]
+        m["restitution"] = m["rebound_velocity"] / m["impact_velocity"]
+    return m
 
 
 def legendre_trend(st):
     """The fit e/e_dry = exp(-35/St) of Legendre et al. 2006 (a trend, not data)."""
     return np.exp(-35.0 / np.asarray(st, float))
-
-
-def trajectory_restitution(st: int, t_contact: float, t_sim, gap_sim, shared=None) -> float:
-    """A simulated rebound speed read the way :func:`experimental_restitution`
-    reads the measured one: a quadratic fit of the simulated gap at the first
-    three measured times after contact (simulation aligned at its contact
-    time ``t_contact`` [s]), divided by the measured impact speed."""
-    t, g = load_gondret(st, shared)
-    rising = np.nonzero(np.diff(g) > 0)[0]
-    first = int(rising[0]) if rising.size else 0
-    tt = t[first : first + 3]
-    gs = np.interp(tt, np.asarray(t_sim) - t_contact, np.asarray(gap_sim))
-    c = np.polyfit(tt - tt[0], gs, 2)
-    return float(c[1] / GONDRET_CASES[st]["u_in"])

@@ -1,10 +1,10 @@
 """Coupled IBM/DEM time stepping (Izard, Bonometti & Lacaze 2013, sec. 2.3)."""
 
+from .rollout import make_trajectory
 from .step import (
     MIN_DENSITY_RATIO,
     CoupledParams,
     CoupledState,
-    checkpointed_rollout,
     make_coupled_step,
     sphere_volume,
 )
@@ -13,7 +13,7 @@ __all__ = [
     "MIN_DENSITY_RATIO",
     "CoupledParams",
     "CoupledState",
-    "checkpointed_rollout",
     "make_coupled_step",
+    "make_trajectory",
     "sphere_volume",
 ]

@@ -395,6 +395,7 @@ def run_simulation(
     the two phases' series concatenated.
     """
     from ..core.driver import rollout
+    from .rollout import prescribed_state, release
 
     params = sim.params if params is None else params
     state = sim.state if state is None else state
@@ -413,20 +414,16 @@ def run_simulation(
 
     series = []
     if sim.n_pre > 0:
-        ps = eqx.tree_at(lambda s: s.dem, state, state.dem.particles)
         ps, s1 = rollout(
             lambda s: pre(s, params),
-            ps,
+            prescribed_state(state),
             sim.n_pre,
             observe=observe,
             progress=progress,
             desc=desc + " (approach)",
         )
         series.append(s1)
-        dem = eqx.tree_at(
-            lambda q: (q.particles.pos, q.particles.vel), state.dem, (ps.dem.pos, ps.dem.vel)
-        )
-        state = eqx.tree_at(lambda s: (s.fluid, s.dem), state, (ps.fluid, dem))
+        state = release(state, ps)
     state, s2 = rollout(
         lambda s: step(s, params),
         state,

@@ -385,37 +385,11 @@ def make_coupled_step(
     return init_fn, jax.named_call(step_fn, name="ibm_dem_step")
 
 
-def checkpointed_rollout(step_fn, state, params, n_steps: int, *, chunk: int = 10, observe=None):
-    """Pure ``lax.scan`` rollout for differentiation: ``n_steps`` = k * ``chunk``.
-
-    Each chunk of ``chunk`` steps is wrapped in ``jax.checkpoint``, so reverse
-    mode stores one state per chunk and recomputes inside it. Returns
-    ``(state, observations)`` with observations stacked over steps.
-    """
-    n_steps, chunk = int(n_steps), int(chunk)
-    if n_steps % chunk:
-        raise ValueError(f"n_steps = {n_steps} must be a multiple of chunk = {chunk}")
-
-    def one(s, _):
-        s = step_fn(s, params)
-        return s, (observe(s) if observe is not None else None)
-
-    @jax.checkpoint
-    def block(s, _):
-        return jax.lax.scan(one, s, None, length=chunk)
-
-    state, obs = jax.lax.scan(block, state, None, length=n_steps // chunk)
-    if obs is not None:
-        obs = jax.tree_util.tree_map(lambda x: x.reshape((n_steps,) + x.shape[2:]), obs)
-    return state, obs
-
-
 __all__ = [
     "MIN_DENSITY_RATIO",
     "CoupledParams",
     "CoupledState",
     "FluidParams",
-    "checkpointed_rollout",
     "make_coupled_step",
     "sphere_volume",
 ]

@@ -15,7 +15,8 @@ mu_c = 0.25, eta/R = 4e-4, cut-off R/2) and the scenes' validated coupling
 (``scenes.settling`` module doc). Writes one JSON summary and one HDF5 file
 per run, ``sweep.json`` and ``restitution_vs_stokes.png`` (e/e_dry vs St with
 the Legendre et al. 2006 trend exp(-35/St) and the restitution read off the
-two digitised Gondret trajectories) to the output folder.
+two digitised Gondret trajectories, both read off the trajectory by
+:func:`ibmdem_jax.observables.measure`) to the output folder.
 """
 
 from __future__ import annotations
@@ -36,15 +37,23 @@ from ..data import (  # noqa: E402
     E_DRY,
     GONDRET_CASES,
     RHO_STEEL,
-    experimental_restitution,
     legendre_trend,
-    trajectory_restitution,
+    measured_rebound,
 )
 from ..io.summary import write_outputs  # noqa: E402
 from ..scenes import registry  # noqa: E402
 from ..scenes.registry import RunResult  # noqa: E402
 
-KEYS = ("stokes_dry", "stokes", "reynolds", "v_impact", "v_rebound", "restitution", "apex_gap")
+KEYS = (
+    "stokes_dry",
+    "stokes",
+    "reynolds",
+    "impact_velocity",
+    "rebound_velocity",
+    "restitution",
+    "contact_restitution",
+    "apex_gap",
+)
 
 
 def case_params(
@@ -91,16 +100,7 @@ def run_case(st: int, resolution: int, out: pathlib.Path | None, progress=True, 
     if out is not None:
         tag = f"rebound_st{st}_res{resolution}"
         write_outputs(out, tag, spec.name, params, res, wall, versions(), spec.effect_names(params))
-    m = dict(res.metrics)
-    if GONDRET_CASES[st]["file"] is not None and m["rebounded"]:
-        try:  # the rebound speed read off the trajectory like the data
-            s = res.series
-            m["trajectory_restitution"] = trajectory_restitution(
-                st, m["t_contact"], s["t"], s["gap"]
-            )
-        except OSError:
-            pass
-    return m, wall
+    return dict(res.metrics), wall
 
 
 def sweep_stokes(n: int, lo: float = 10.0, hi: float = 1200.0) -> np.ndarray:
@@ -134,7 +134,7 @@ def batched_sweep(
     wall = time.perf_counter() - t0
     rows = []
     for st, m, s, p in zip(sweep_stokes(n), metrics, series, sets):
-        rows.append({"target_st": float(st), **{k: float(m[k]) for k in KEYS}})
+        rows.append({"target_st": float(st), **{k: m[k] for k in KEYS}})
         if out is not None:
             tag = f"sweep_{'lub' if lubrication else 'nolub'}_st{st:.0f}_res{resolution}"
             res = RunResult(metrics=m, steps=info["n_steps"], series=s, attrs={"dt": info["dt"]})
@@ -143,40 +143,46 @@ def batched_sweep(
     return rows, info
 
 
+def _num(x):
+    return float("nan") if x is None else float(x)
+
+
 def plot(cases, sweeps, path, geometry="axisymmetric"):
-    fig, ax = plt.subplots(figsize=(6, 4.2))
+    """e/e_dry against Gondret's St = rho_p v D / (9 mu): the simulated and the
+    measured restitution both read off the trajectory
+    (:func:`ibmdem_jax.observables.measure`), the Legendre et al. (2006)
+    trend drawn as a line; the legend sits beside the axes, off the data."""
+    fig, ax = plt.subplots(figsize=(8.2, 4.2))
     st = np.logspace(0, 4, 200)
-    ax.semilogx(st, legendre_trend(st), "b-", lw=1, label="exp(-35/St) (Legendre et al. 2006)")
-    for s in (27, 152):
-        try:
-            e = experimental_restitution(s) / E_DRY
-        except OSError:
-            continue
-        ax.semilogx(
-            [s], [e], "bs", ms=7, mfc="none", label="Gondret et al. 2002" if s == 27 else None
-        )
+    ax.semilogx(st, legendre_trend(st), "k-", lw=1, label="trend exp(-35/St), Legendre et al. 2006")
+    for i, s in enumerate(sorted(c for c, v in GONDRET_CASES.items() if v["file"])):
+        m = measured_rebound(s)
+        lab = "measured, Gondret et al. 2002" if i == 0 else None
+        ax.semilogx([s], [m["restitution"] / E_DRY], "ks", ms=7, mfc="none", label=lab)
     styles = {True: ("r.-", "with lubrication (6)"), False: ("g.--", "without lubrication")}
     for lub, rows in sweeps.items():
         fmt, lab = styles[lub]
         ax.semilogx(
             [r["stokes_dry"] for r in rows],
-            [r["restitution"] / E_DRY for r in rows],
+            [_num(r["restitution"]) / E_DRY for r in rows],
             fmt,
-            label=f"sweep, {lab}",
+            label=f"simulated sweep, {lab}",
         )
-    for key, fill, lab in (
-        ("restitution", "r", "Gondret cases, with lubrication"),
-        ("trajectory_restitution", "none", "Gondret cases, read off the trajectory like the data"),
-    ):
-        sel = [r for r in cases if key in r]
-        st_sel = [r["stokes_dry"] for r in sel]
-        ax.semilogx(st_sel, [r[key] / E_DRY for r in sel], "r^", ms=7, mfc=fill, label=lab)
-    ax.set_xlabel(r"St = $\rho_p v_T D / (9 \mu)$")
-    ax.set_ylabel(r"$e / e_{dry}$")
+    ax.semilogx(
+        [r["stokes_dry"] for r in cases],
+        [_num(r["restitution"]) / E_DRY for r in cases],
+        "r^",
+        ms=7,
+        label="simulated Gondret cases, with lubrication",
+    )
+    ax.set_xlabel(r"St = $\rho_p v_{in} D / (9 \mu)$ (Gondret's, dry density)")
+    ax.set_ylabel(r"$e / e_{dry}$, $e = v_{out} / v_{in}$ read off the trajectory")
     ax.set_ylim(-0.05, 1.05)
     ax.set_xlim(1, 1e4)
-    ax.legend(fontsize=7, loc="upper left")
-    ax.set_title(f"Steel sphere on a wall ({geometry}, D/dx = {cases[0]['resolution']})")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False)
+    ax.set_title(
+        f"Steel sphere on a wall ({geometry}, D/dx = {cases[0]['resolution']})", fontsize=9
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -197,10 +203,11 @@ def main(argv: list[str] | None = None) -> int:
     for st in (int(s) for s in args.stokes.split(",") if s):
         m, wall = run_case(st, args.resolution, out, geometry=args.geometry)
         cases.append({"case": st, "resolution": args.resolution, "wall_s": wall})
-        cases[-1].update({k: m[k] for k in KEYS + ("trajectory_restitution",) if k in m})
+        cases[-1].update({k: m[k] for k in KEYS if k in m})
         print(
             f"case St={st:4d}: St_sim={m['stokes_dry']:7.1f}  "
-            f"e/e_dry={m['restitution'] / E_DRY:.3f}  apex={m['apex_gap'] * 1e3:.2f} mm"
+            f"e/e_dry={_num(m['restitution']) / E_DRY:.3f}  "
+            f"apex={_num(m['apex_gap']) * 1e3:.2f} mm"
             f"  wall={wall:.1f}s",
             flush=True,
         )
@@ -213,7 +220,9 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"sweep ({'with' if lub else 'without'} lubrication, {args.sweep} St in one "
             f"vmapped run): {info['wall_s']:.1f}s; e/e_dry = "
-            + ", ".join(f"{r['restitution'] / E_DRY:.2f}@{r['stokes_dry']:.0f}" for r in rows),
+            + ", ".join(
+                f"{_num(r['restitution']) / E_DRY:.2f}@{r['stokes_dry']:.0f}" for r in rows
+            ),
             flush=True,
         )
     summary = {

@@ -8,27 +8,39 @@ over 2 D (so that the wake exists) and released 2 D above the wall, with the
 paper's contact parameters (e_max = 0.97, t_c = 1e-4 s, mu_c = 0.25,
 eta/R = 4e-4, lubrication cut-off R/2).
 
-Metrics (Izard et al. 2013, sec. 3):
+Metrics. Two readings of the same rebound, each named for what it measures:
 
-- ``v_impact``: maximum approach speed of the free sphere before the first
-  contact (the paper's v_T; the prescribed approach does not count);
-- ``v_rebound``: maximum upward speed after the first contact;
-  both read from the velocity extrema over each step's DEM substeps;
-- ``restitution``: v_rebound / v_impact (0 when there is no rebound);
-- ``stokes``: (rho_p + rho_f/2) v_T D / (9 mu); ``stokes_dry``: rho_p v_T D / (9 mu);
-- ``reynolds``: rho_f v_T D / mu;
-- ``apex_gap``: maximum gap [m] between the first rebound and the next descent;
-- ``rebounded``: whether the sphere left the wall (v_rebound > 1 % of v_impact);
-- ``t_contact``: time of the first contact [s] (the first step whose
-  velocity is upward, the contact lasting ~t_c << dt).
+- read off the trajectory as the experiments do (Gondret et al. 2002;
+  :mod:`ibmdem_jax.observables`: quadratic free-flight fits over 6 ms on
+  each side of the contact frame, differentiated where they cross):
+  ``impact_velocity`` and ``rebound_velocity`` [m/s], ``restitution`` (their
+  ratio: the experiments' e), ``t_contact`` [s] (the contact instant) and
+  ``apex_gap`` [m] (the first rebound's largest gap);
+- at the contact scale, from the velocity extrema over each step's DEM
+  substeps: ``contact_impact_velocity`` (the paper's v_T, the largest free
+  approach speed before contact), ``contact_rebound_velocity`` and
+  ``contact_restitution`` (their ratio, 0 without rebound). It exceeds
+  ``restitution`` because the sphere decelerates within the first frames
+  after leaving the wall (St 27: 0.61 against 0.48 at D/dx = 20).
+
+``stokes`` = (rho_p + rho_f/2) v D / (9 mu) (the paper's, C_M = 1/2) and
+``stokes_dry`` = rho_p v D / (9 mu) (Gondret's) use ``v = impact_velocity``
+(``contact_impact_velocity`` when the trajectory holds under three samples
+before the contact); ``reynolds`` = rho_f v D / mu. ``reached_wall`` says
+whether the sphere touched the wall by ``t_end``; when it did not, the
+rebound metrics are None and a line on stderr says so. ``rebounded``: the
+sphere left the wall (contact rebound speed above 1 % of the impact speed).
+``terminal_velocity``: the largest downward speed of the free sphere.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import sys
 
 import numpy as np
 
+from ..observables import measure
 from .registry import RunResult, SceneSpec, register
 from .settling import PARAMS as SETTLING_PARAMS
 from .settling import STATIC_KEYS, base_metrics, grid_attrs, observe, simulate
@@ -65,16 +77,8 @@ def build(p: dict):
     return settling_build(p, name="rebound")
 
 
-def rebound_metrics(series: dict, p: dict, n_pre: int = 0) -> dict:
-    """Paper's rebound metrics from the time series (module doc); the first
-    ``n_pre`` (prescribed-approach) steps do not count for ``v_impact``."""
-    vz = series["velocity"][:, -1]
-    # extrema over each step's DEM substeps (a contact lasts ~t_c << dt)
-    vmin = np.asarray(series.get("vz_min", vz))
-    vmax = np.asarray(series.get("vz_max", vz))
-    gap = series["gap"]
-    t = series["t"]
-    start = min(n_pre, len(vz) - 1)
+def _contact_scale(vmin, vmax, vz, start: int) -> dict:
+    """Contact-scale speeds from the substep extrema (module doc)."""
     down = np.nonzero(vmin[start:] < 0)[0] + start
     first = None
     if down.size:
@@ -82,34 +86,60 @@ def rebound_metrics(series: dict, p: dict, n_pre: int = 0) -> dict:
         later = up[up > down[0]]
         first = int(later[0]) if later.size else None
     end = first + 1 if first is not None else len(vz)
-    v_impact = float(max(-vmin[start:end].min(), 0.0))
-    out = {
-        "v_impact": v_impact,
-        "v_rebound": 0.0,
-        "restitution": 0.0,
-        "apex_gap": 0.0,
-        "rebounded": False,
-        "t_contact": float("nan"),
-    }
+    v_in = float(max(-vmin[start:end].min(), 0.0))
+    v_out = 0.0
     if first is not None:
         desc = np.nonzero(vz[first:] <= 0)[0]
         stop = first + (int(desc[0]) if desc.size else len(vz) - first)
-        v_reb = float(vmax[first : max(stop, first + 1)].max())
-        out["t_contact"] = float(t[first - 1]) if first > 0 else float(t[0])
-        out["v_rebound"] = v_reb
-        out["rebounded"] = bool(v_reb > 0.01 * v_impact)
-        out["restitution"] = v_reb / v_impact if out["rebounded"] else 0.0
-        out["apex_gap"] = float(gap[first : stop + 1].max()) if out["rebounded"] else 0.0
-    D, mu = p["diameter"], p["mu"]
-    out["stokes"] = (p["rho_p"] + 0.5 * p["rho_f"]) * v_impact * D / (9 * mu)
-    out["stokes_dry"] = p["rho_p"] * v_impact * D / (9 * mu)
-    out["reynolds"] = p["rho_f"] * v_impact * D / mu
+        v_out = float(vmax[first : max(stop, first + 1)].max())
+    rebounded = first is not None and v_out > 0.01 * v_in
+    return {
+        "contact_impact_velocity": v_in,
+        "contact_rebound_velocity": v_out,
+        "contact_restitution": v_out / v_in if rebounded else 0.0,
+        "rebounded": bool(rebounded),
+        "reversed": first is not None,
+    }
+
+
+def rebound_metrics(series: dict, p: dict, n_pre: int = 0, label: str = "rebound") -> dict:
+    """The rebound metrics (module doc) from the time series; the first
+    ``n_pre`` (prescribed-approach) records do not count."""
+    vz = np.asarray(series["velocity"])[:, -1]
+    vmin = np.asarray(series.get("vz_min", vz))
+    vmax = np.asarray(series.get("vz_max", vz))
+    gap, t = np.asarray(series["gap"]), np.asarray(series["t"])
+    start = min(n_pre, len(vz) - 1)
+    out = _contact_scale(vmin, vmax, vz, start)
+    reversed_ = out.pop("reversed")
+    D, mu, R = p["diameter"], p["mu"], p["diameter"] / 2
+    reached = bool(reversed_ or gap[start:].min() < 0.02 * R)
+    out["reached_wall"] = reached
+    keys = ("impact_velocity", "rebound_velocity", "restitution", "t_contact", "apex_gap")
+    if not reached:
+        print(
+            f"{label}: the sphere did not reach the wall by t_end = {p['t_end']:g} s "
+            f"(lowest gap {gap[start:].min():.3g} m); rebound metrics are None",
+            file=sys.stderr,
+        )
+        out.update(dict.fromkeys(keys))
+        v = out["contact_impact_velocity"]
+    else:
+        obs = measure(t[start:], gap[start:])
+        for k in keys:
+            out[k] = obs[k] if np.isfinite(obs[k]) else None
+        if not out["rebounded"]:
+            out.update(rebound_velocity=0.0, restitution=0.0, apex_gap=0.0)
+        v = out["impact_velocity"] or out["contact_impact_velocity"]
+    out["stokes"] = (p["rho_p"] + 0.5 * p["rho_f"]) * v * D / (9 * mu)
+    out["stokes_dry"] = p["rho_p"] * v * D / (9 * mu)
+    out["reynolds"] = p["rho_f"] * v * D / mu
     return out
 
 
 def metrics(series: dict, p: dict, sim) -> dict:
     """Settling metrics, the rebound metrics (module doc), dt and substeps."""
-    m = base_metrics(series, p)
+    m = base_metrics(series, p, n_pre=sim.n_pre)
     m.update(rebound_metrics(series, p, sim.n_pre))
     m.update({"dt": sim.dt, "substeps": sim.n_sub})
     return m

@@ -179,8 +179,12 @@ def simulate(scene: Scene, p: dict, progress: bool = True, desc: str = "settling
     return state, series, sim
 
 
-def base_metrics(series, p: dict, sim=None) -> dict:
-    v = -series["velocity"][:, -1]
+def base_metrics(series, p: dict, sim=None, n_pre: int = 0) -> dict:
+    """Settling metrics (module doc); the first ``n_pre`` records (the
+    prescribed approach; ``sim.n_pre`` when ``sim`` is given) do not count."""
+    if sim is not None:
+        n_pre = sim.n_pre
+    v = -np.asarray(series["velocity"])[n_pre:, -1]
     vt = float(v.max())
     D, mu = p["diameter"], p["mu"]
     out = {

@@ -31,7 +31,7 @@ def test_batched_members_match_single_runs():
     series, metrics, info = simulate_batch("rebound", sets, progress=False)
     single = spec.run(spec.build(sets[1]), sets[1], progress=False)
     assert abs(single.metrics["dt"] - info["dt"]) < 1e-15
-    for k in ("v_impact", "v_rebound", "apex_gap", "restitution"):
+    for k in ("contact_impact_velocity", "impact_velocity", "apex_gap", "restitution"):
         assert abs(metrics[1][k] - single.metrics[k]) <= 1e-9 * max(abs(single.metrics[k]), 1e-3)
     np.testing.assert_allclose(series[1]["gap"], single.series["gap"], rtol=0, atol=1e-12)
     # and the less viscous sphere rebounds more

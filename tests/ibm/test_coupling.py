@@ -8,8 +8,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from ibmdem_jax.core.adjoint import RecursiveCheckpointAdjoint
 from ibmdem_jax.core.driver import rollout
-from ibmdem_jax.coupling import checkpointed_rollout
 from ibmdem_jax.coupling.assemble import make_simulation
 from ibmdem_jax.dem.contact import normal_coeffs
 from ibmdem_jax.scenes import registry
@@ -87,7 +87,7 @@ def test_gradients_through_coupled_rebound_are_finite(geom):
     """jax.grad of the restitution and of a gap-trajectory misfit with respect to
     e_max, eta/R, mu and the separation factor of eq. (6), through a coupled
     rollout that contains the impact (coarse grid D/dx = 6, 16 outer steps,
-    checkpointed chunks of 4; one reverse-mode Jacobian of both outputs), in
+    4 recursive checkpoints; one reverse-mode Jacobian of both outputs), in
     2D, 3D and on the axisymmetric tier."""
     D = 2e-3
     box = (6e-3, 6e-3) if geom == "2d" else (6e-3, 6e-3, 6e-3)
@@ -117,13 +117,11 @@ def test_gradients_through_coupled_rebound_are_finite(geom):
             params,
             (x[0], x[1], x[2], x[3]),
         )
-        _, (vz, gap) = checkpointed_rollout(
-            free_step,
+        _, (vz, gap) = RecursiveCheckpointAdjoint(checkpoints=4).scan(
+            lambda s: free_step(s, prm),
             state,
-            prm,
             n,
-            chunk=4,
-            observe=lambda s: (
+            lambda s: (
                 s.particles.vel[0, -1],
                 s.particles.pos[0, -1] - s.particles.radius[0],
             ),

@@ -15,31 +15,47 @@ def _run(**kw):
     return spec.run(spec.build(p), p, progress=False)
 
 
-def test_metric_definitions_on_a_synthetic_trajectory():
-    """Ballistic fall at 1 m/s, contact at t = 0.1 s, rebound at 0.5 m/s under g:
-    v_impact = 1, v_rebound = 0.5, restitution 0.5, apex = 0.5^2 / (2 g)."""
+def test_metric_definitions_on_a_synthetic_trajectory(capsys):
+    """Fall at 1 m/s, contact at t = 0.1 s, rebound at 0.5 m/s under g. Both
+    readings are exact on this trajectory: the free flight is quadratic, so
+    the experiment-defined fits recover v_in = 1, v_out = 0.5 and the contact
+    instant (to round-off); the substep extrema give the same speeds; the
+    apex is 0.5^2 / (2 g) to the sampling (1e-4 s: relative 1e-3)."""
     g, dt = 9.81, 1e-4
     t = np.arange(1, 3001) * dt
     tc = 0.1
     v = np.where(t < tc, -1.0, 0.5 - g * (t - tc))
     gap = np.where(t < tc, (tc - t) * 1.0, 0.5 * (t - tc) - 0.5 * g * (t - tc) ** 2)
     s = {"t": t, "velocity": v[:, None], "gap": gap}
-    p = {"diameter": 1e-3, "mu": 1e-3, "rho_p": 8000.0, "rho_f": 1000.0}
+    p = {"diameter": 1e-3, "mu": 1e-3, "rho_p": 8000.0, "rho_f": 1000.0, "t_end": 0.3}
     m = rebound_metrics(s, p)
-    assert abs(m["v_impact"] - 1.0) < 1e-12 and abs(m["v_rebound"] - 0.5) < 1e-12
-    assert abs(m["restitution"] - 0.5) < 1e-12 and m["rebounded"]
+    assert abs(m["impact_velocity"] - 1.0) < 1e-9 and abs(m["rebound_velocity"] - 0.5) < 1e-9
+    assert abs(m["restitution"] - 0.5) < 1e-9 and m["rebounded"] and m["reached_wall"]
+    assert abs(m["t_contact"] - tc) < 1e-9
+    assert abs(m["contact_impact_velocity"] - 1.0) < 1e-12
+    assert abs(m["contact_restitution"] - 0.5) < 1e-12
     assert abs(m["apex_gap"] / (0.25 / (2 * g)) - 1) < 1e-3
-    assert abs(m["stokes"] - 8500 * 1e-3 / 9e-3) < 1e-9
+    assert abs(m["stokes"] - 8500 * 1e-3 / 9e-3) < 1e-6
     # no rebound: the sphere stays on the wall
     s0 = {"t": t, "velocity": np.where(t < tc, -1.0, 0.0)[:, None], "gap": np.maximum(gap, 0)}
     m0 = rebound_metrics(s0, p)
-    assert m0["restitution"] == 0.0 and not m0["rebounded"]
+    assert m0["restitution"] == 0.0 and not m0["rebounded"] and m0["reached_wall"]
+    # the run ends before the impact: said on stderr, rebound metrics None
+    early = t < 0.08
+    s1 = {"t": t[early], "velocity": v[early, None], "gap": gap[early]}
+    m1 = rebound_metrics(s1, p)
+    assert not m1["reached_wall"] and m1["restitution"] is None and m1["apex_gap"] is None
+    assert "did not reach the wall" in capsys.readouterr().err
 
 
 def test_dry_limit_high_stokes():
     """rho_p/rho_f = 8, St > 1000 (mu = 2 mPa s, v ~ 0.5 m/s, D = 6 mm): the
-    fluid barely matters and restitution / e_max > 0.9 (acceptance; the paper's
-    parameters with lubrication, coarse grid D/dx = 6; measured 0.96)."""
+    fluid barely matters at the contact and contact_restitution / e_max > 0.9
+    (the paper's parameters with lubrication, coarse grid D/dx = 6; measured
+    0.97). Read off the trajectory the rebound is slower (measured 0.74 at
+    this resolution): the sphere leaves the wall into its own downward wake
+    and loses a quarter of its speed within the first millisecond, which the
+    fits over the first 6 ms see (docs/fitting.md)."""
     D = 6e-3
     r = _run(
         diameter=D,
@@ -55,7 +71,8 @@ def test_dry_limit_high_stokes():
     )
     m = r.metrics
     assert m["stokes_dry"] > 1000 and m["rebounded"]
-    assert m["restitution"] / 0.97 > 0.9
+    assert m["contact_restitution"] / 0.97 > 0.9
+    assert m["restitution"] < m["contact_restitution"]
 
 
 def _case(**case):
@@ -91,7 +108,5 @@ def test_gondret_first_apex_within_25_percent(shared_data, st):
     r = _case(st=st, geometry="axisymmetric", resolution=20, extra={"box_width": 8.0})
     assert r["metrics"]["rebounded"]
     assert abs(r["error"]) < 0.25
-    # the rebound speed read off the trajectory as for the data (0.47 and 0.85)
-    from ibmdem_jax.data import experimental_restitution
-
-    assert abs(r["trajectory_restitution"] / experimental_restitution(st) - 1) < 0.25
+    # the restitution, read off both trajectories by the same function
+    assert abs(r["metrics"]["restitution"] / r["measured_restitution"] - 1) < 0.25

@@ -1,0 +1,210 @@
+"""Observables of a rebound, read off the trajectory as the experiments read them.
+
+Gondret, Lance & Petit (2002) and Joseph et al. (2001) filmed the sphere and
+took its impact and rebound velocities from the trajectory *just before and
+just after* contact: the contact itself (t_c ~ 1e-4 s) is far shorter than
+a frame. The digitised Gondret trajectories (``ibmdem_jax/_data``) are
+sampled every 2 ms (500 frames/s), so a velocity "just before contact" is
+what a few frames preceding the contact frame give. The same function
+measures a simulated trajectory and a measured one (like with like):
+
+1. contact frame ``t0``: the first local minimum of the gap after ``t_start``
+   (its nearest sample; the smooth variant weights the samples of the
+   first-impact region by ``softmax(-(gap - min gap) / soft_gap)``);
+2. free-flight fits: a least-squares quadratic in time through the samples
+   of ``[t0 - guard - window, t0 - guard]`` (approach) and of
+   ``[t0 + guard, t0 + guard + window]`` (rebound). ``window = 6 ms`` spans
+   the three frames on each side of the contact frame in the data; ``guard =
+   0.5 ms`` drops the contact frame itself (it may hold the compressed
+   contact or a sample straddling it) and is above a simulation's sampling
+   interval and t_c. The quadratic absorbs the deceleration by gravity and
+   drag over the window, so its derivative is the velocity at the contact
+   instant rather than the window's mean;
+3. the contact instant ``t*``: where the two fitted parabolas cross (the
+   root of their difference nearest ``t0``), i.e. where the approach flight
+   meets the rebound flight;
+4. ``impact_velocity = -approach'(t*)``, ``rebound_velocity = rebound'(t*)``,
+   ``restitution = rebound_velocity / impact_velocity`` (Gondret's e).
+
+Smooth variants (for gradients): the hard window membership is replaced by
+logistic weights of width ``soft_time`` [s] and the argmin by the softmin of
+width ``soft_gap`` [m]; both converge to the hard definition as the widths go
+to zero (tested). With the widths set, every observable is a differentiable
+function of the trajectory values; the hard ones are differentiable almost
+everywhere as well (the sample indices are locally constant), so central
+finite differences can check either.
+
+All functions take ``t`` (T,) [s] and ``gap`` (T,) [m] (gap = distance from
+the sphere's lowest point to the wall) and work under jit, vmap and grad.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+#: Spacing of the digitised Gondret et al. (2002) trajectories [s] (500 frames/s).
+FRAME = 2e-3
+#: Free-flight fit window on each side of the contact [s]: three frames.
+WINDOW = 3 * FRAME
+#: Samples this close to the contact frame are left out of the fits [s].
+GUARD = 0.5e-3
+
+
+def _first_minimum_index(t, gap, t_start):
+    """Index of the first local minimum of ``gap`` at ``t >= t_start`` (hard)."""
+    n = gap.shape[0]
+    valid = t >= t_start
+    prev = jnp.concatenate([gap[:1], gap[:-1]])
+    nxt = jnp.concatenate([gap[1:], gap[-1:]])
+    idx = jnp.arange(n)
+    # the first sample counts when the record starts at the contact (rising at once)
+    local = (gap <= prev) & (gap < nxt) & valid & (idx < n - 1)
+    # none (a sphere still falling at the end, or resting): the lowest valid sample
+    lowest = jnp.argmin(jnp.where(valid, gap, jnp.inf))
+    return jnp.where(jnp.any(local), jnp.argmax(local), lowest)
+
+
+def _first_maximum_after(gap, k):
+    """Index of the first local maximum after ``k`` (the first apex), else the end."""
+    n = gap.shape[0]
+    idx = jnp.arange(n)
+    prev = jnp.concatenate([gap[:1], gap[:-1]])
+    nxt = jnp.concatenate([gap[1:], gap[-1:]])
+    local = (gap >= prev) & (gap > nxt) & (idx > k) & (idx < n - 1)
+    return jnp.where(jnp.any(local), jnp.argmax(local), n - 1)
+
+
+def contact_frame(t, gap, *, t_start=-jnp.inf, soft_gap=None):
+    """Time ``t0`` [s] of the first contact frame (module doc, step 1).
+
+    Hard: the sample of the first local minimum. Smooth (``soft_gap`` [m]):
+    the softmin-weighted mean time over the samples from ``t_start`` up to the
+    first apex after that minimum."""
+    k = _first_minimum_index(t, gap, t_start)
+    if soft_gap is None:
+        return t[k]
+    end = _first_maximum_after(gap, k)
+    idx = jnp.arange(gap.shape[0])
+    region = (t >= t_start) & (idx <= end)
+    z = jnp.where(region, -(gap - jax.lax.stop_gradient(gap[k])) / soft_gap, -jnp.inf)
+    w = jax.nn.softmax(z)
+    return jnp.sum(w * t)
+
+
+def _window_weights(t, lo, hi, soft_time):
+    if soft_time is None:
+        return ((t >= lo) & (t <= hi)).astype(t.dtype)
+    return jax.nn.sigmoid((t - lo) / soft_time) * jax.nn.sigmoid((hi - t) / soft_time)
+
+
+def _quadratic_fit(t, gap, w, t0, scale):
+    """Weighted least-squares ``gap ~ c0 + c1 s + c2 s^2``, ``s = (t - t0)/scale``."""
+    s = (t - t0) / scale
+    a = jnp.stack([jnp.ones_like(s), s, s * s], -1)
+    aw = a * w[:, None]
+    return jnp.linalg.solve(aw.T @ a, aw.T @ gap)
+
+
+def _crossing(cin, cout, t0, scale):
+    """Root of the difference of the two parabolas nearest ``t0`` (else ``t0``)."""
+    c = cin - cout  # c0 + c1 s + c2 s^2
+    disc = c[1] ** 2 - 4 * c[2] * c[0]
+    sq = jnp.sqrt(jnp.maximum(disc, 0.0))
+    q = -0.5 * (c[1] + jnp.where(c[1] >= 0, sq, -sq))
+    q = jnp.where(q == 0, 1e-300, q)
+    r1 = q / jnp.where(c[2] == 0, 1e-300, c[2])
+    r2 = c[0] / q
+    lin = -c[0] / jnp.where(c[1] == 0, 1e-300, c[1])
+    root = jnp.where(jnp.abs(r1) < jnp.abs(r2), r1, r2)
+    root = jnp.where(jnp.abs(c[2]) < 1e-12 * (jnp.abs(c[1]) + 1e-300), lin, root)
+    ok = (disc >= 0) & (jnp.abs(root) < 1.0)
+    return t0 + jnp.where(ok, root, 0.0) * scale
+
+
+def rebound_observables(
+    t,
+    gap,
+    *,
+    t_start=-jnp.inf,
+    window: float = WINDOW,
+    guard: float = GUARD,
+    soft_time: float | None = None,
+    soft_gap: float | None = None,
+) -> dict:
+    """Experiment-defined impact and rebound velocities (module doc).
+
+    Returns a dict of scalars: ``t_frame`` (contact frame [s]), ``t_contact``
+    (contact instant t* [s]), ``impact_velocity`` and ``rebound_velocity``
+    [m/s] (positive), ``restitution``, and ``n_approach``/``n_rebound``
+    (summed fit weights: the number of samples in each hard window; a fit with
+    fewer than 3 is undefined and its velocity is NaN).
+    """
+    t = jnp.asarray(t)
+    gap = jnp.asarray(gap)
+    t0 = contact_frame(t, gap, t_start=t_start, soft_gap=soft_gap)
+    w_in = _window_weights(t, t0 - guard - window, t0 - guard, soft_time)
+    w_out = _window_weights(t, t0 + guard, t0 + guard + window, soft_time)
+    scale = window
+    cin = _quadratic_fit(t, gap, w_in, t0, scale)
+    cout = _quadratic_fit(t, gap, w_out, t0, scale)
+    tc = _crossing(cin, cout, t0, scale)
+    s = (tc - t0) / scale
+    v_in = -(cin[1] + 2 * cin[2] * s) / scale
+    v_out = (cout[1] + 2 * cout[2] * s) / scale
+    n_in, n_out = jnp.sum(w_in), jnp.sum(w_out)
+    nan = jnp.asarray(jnp.nan, t.dtype)
+    v_in = jnp.where(n_in >= 2.5, v_in, nan)
+    v_out = jnp.where(n_out >= 2.5, v_out, nan)
+    return {
+        "t_frame": t0,
+        "t_contact": tc,
+        "impact_velocity": v_in,
+        "rebound_velocity": v_out,
+        "restitution": v_out / v_in,
+        "n_approach": n_in,
+        "n_rebound": n_out,
+    }
+
+
+def apex(t, gap, t_contact, *, guard: float = GUARD, soft_gap: float | None = None):
+    """Height [m] of the first rebound: the largest gap after ``t_contact +
+    guard`` up to the next contact (the next local minimum), hard or softmax-
+    weighted with width ``soft_gap`` [m]."""
+    t = jnp.asarray(t)
+    gap = jnp.asarray(gap)
+    after = t >= t_contact + guard
+    k = jnp.argmax(after)
+    nxt = _first_minimum_index(t, gap, t[_first_maximum_after(gap, k)])
+    region = after & (jnp.arange(gap.shape[0]) <= nxt)
+    if soft_gap is None:
+        return jnp.max(jnp.where(region, gap, -jnp.inf))
+    top = jax.lax.stop_gradient(jnp.max(jnp.where(region, gap, -jnp.inf)))
+    w = jax.nn.softmax(jnp.where(region, (gap - top) / soft_gap, -jnp.inf))
+    return jnp.sum(w * gap)
+
+
+def trajectory_misfit(t_sim, gap_sim, t_contact_sim, t_data, gap_data, *, scale: float = 1.0):
+    """Residuals ``(gap_sim(t_data + t_contact_sim) - gap_data) / scale`` (N,).
+
+    The measured times ``t_data`` are taken relative to the measured contact
+    (the digitised Gondret files put t = 0 at the first contact); the
+    simulation is aligned at its own contact instant ``t_contact_sim`` and
+    linearly interpolated. Data outside the simulated time span get a zero
+    residual (weight 0)."""
+    t_sim, gap_sim = jnp.asarray(t_sim), jnp.asarray(gap_sim)
+    tq = jnp.asarray(t_data) + t_contact_sim
+    inside = (tq >= t_sim[0]) & (tq <= t_sim[-1])
+    g = jnp.interp(tq, t_sim, gap_sim)
+    return jnp.where(inside, (g - jnp.asarray(gap_data)) / scale, 0.0)
+
+
+def measure(t, gap, **kw) -> dict:
+    """Host wrapper: :func:`rebound_observables` and :func:`apex` (hard) as floats."""
+    t = np.asarray(t, np.float64)
+    gap = np.asarray(gap, np.float64)
+    with jax.enable_x64(True):
+        obs = rebound_observables(jnp.asarray(t), jnp.asarray(gap), **kw)
+        obs["apex_gap"] = apex(jnp.asarray(t), jnp.asarray(gap), obs["t_contact"])
+        return {k: float(v) for k, v in obs.items()}
