@@ -2,9 +2,11 @@
 
     ibmdem scenes
     ibmdem run SCENE [--set KEY=VALUE ...] [--out FILE.h5] [--summary FILE.json] [--quiet]
+    ibmdem fit rebound --data FILE --params eta,e_max [--tier ode] --summary FIT.json
 
 ``--out FILE.h5`` also writes the scene's figures as ``FILE_<name>.png``;
-the summary lists the ``effects`` the run composed.
+the summary lists the ``effects`` the run composed. ``ibmdem fit`` fits
+contact parameters to data (:mod:`ibmdem_jax.fit.cli`).
 
 Exit codes: 0 success, 2 bad usage or bad parameter (message on stderr),
 3 the run stopped on a non-finite state.
@@ -20,6 +22,7 @@ import time
 from importlib import metadata
 
 from .core.results import SimulationError
+from .fit.cli import add_parser as add_fit_parser
 from .io.summary import summary_dict, write_summary
 from .scenes import registry
 
@@ -133,6 +136,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--summary", metavar="FILE.json", help="write a JSON summary")
     p.add_argument("--quiet", action="store_true", help="no progress bar or printout")
     p.set_defaults(func=cmd_run)
+    add_fit_parser(sub)
     args = parser.parse_args(argv)
     return args.func(args)
 
