@@ -191,13 +191,13 @@ def trajectory_misfit(t_sim, gap_sim, t_contact_sim, t_data, gap_data, *, scale:
     The measured times ``t_data`` are taken relative to the measured contact
     (the digitised Gondret files put t = 0 at the first contact); the
     simulation is aligned at its own contact instant ``t_contact_sim`` and
-    linearly interpolated. Data outside the simulated time span get a zero
-    residual (weight 0)."""
+    linearly interpolated, which keeps the residuals continuous in the
+    parameters. A measured time outside the simulated span is compared with
+    the span's end value, so the caller runs the model long enough to cover
+    the data (the fitting tiers do)."""
     t_sim, gap_sim = jnp.asarray(t_sim), jnp.asarray(gap_sim)
-    tq = jnp.asarray(t_data) + t_contact_sim
-    inside = (tq >= t_sim[0]) & (tq <= t_sim[-1])
-    g = jnp.interp(tq, t_sim, gap_sim)
-    return jnp.where(inside, (g - jnp.asarray(gap_data)) / scale, 0.0)
+    g = jnp.interp(jnp.asarray(t_data) + t_contact_sim, t_sim, gap_sim)
+    return (g - jnp.asarray(gap_data)) / scale
 
 
 def measure(t, gap, **kw) -> dict:

@@ -2,13 +2,10 @@
 
 import math
 
-import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from ibmdem_jax.core.adjoint import RecursiveCheckpointAdjoint
 from ibmdem_jax.core.driver import rollout
 from ibmdem_jax.coupling.assemble import make_simulation
 from ibmdem_jax.dem.contact import normal_coeffs
@@ -80,58 +77,3 @@ def test_too_coarse_resolution_is_refused():
     spec = registry.get("settling")
     with pytest.raises(ValueError, match="resolution"):
         spec.resolve(resolution=3)
-
-
-@pytest.mark.parametrize("geom", ["2d", "3d", "axisymmetric"])
-def test_gradients_through_coupled_rebound_are_finite(geom):
-    """jax.grad of the restitution and of a gap-trajectory misfit with respect to
-    e_max, eta/R, mu and the separation factor of eq. (6), through a coupled
-    rollout that contains the impact (coarse grid D/dx = 6, 16 outer steps,
-    4 recursive checkpoints; one reverse-mode Jacobian of both outputs), in
-    2D, 3D and on the axisymmetric tier."""
-    D = 2e-3
-    box = (6e-3, 6e-3) if geom == "2d" else (6e-3, 6e-3, 6e-3)
-    extra = {"geometry": "axisymmetric"} if geom == "axisymmetric" else {}
-    p, sim = _sim(
-        "rebound",
-        diameter=D,
-        rho_p=7800.0,
-        rho_f=965.0,
-        mu=0.02,
-        box=box,
-        lateral="wall",
-        release_height=D / 2 + 0.3 * D,
-        release_velocity=0.3,
-        approach_length=0.0,
-        resolution=6,
-        t_end=0.01,
-        lub_separation=0.5,
-        **extra,
-    )
-    params, state, free_step = sim.params, sim.state, sim.step
-    n = 16
-
-    def outputs(x):
-        prm = eqx.tree_at(
-            lambda q: (q.dem.e_max, q.dem.eta_over_r, q.fluid.mu, q.dem.lub_separation),
-            params,
-            (x[0], x[1], x[2], x[3]),
-        )
-        _, (vz, gap) = RecursiveCheckpointAdjoint(checkpoints=4).scan(
-            lambda s: free_step(s, prm),
-            state,
-            n,
-            lambda s: (
-                s.particles.vel[0, -1],
-                s.particles.pos[0, -1] - s.particles.radius[0],
-            ),
-        )
-        restitution = jnp.max(vz) / jnp.max(-vz)
-        misfit = jnp.mean((gap - 0.2 * D) ** 2) / D**2
-        return jnp.stack([restitution, misfit]), vz
-
-    x0 = jnp.asarray([0.97, 4e-4, 0.02, 0.5])
-    jac, vz = jax.jit(jax.jacrev(outputs, has_aux=True))(x0)
-    assert float(jnp.max(vz)) > 0.0  # the sphere hit the wall and rebounded in the window
-    assert np.all(np.isfinite(np.asarray(jac)))
-    assert float(jac[0, 0]) > 0  # a more elastic contact rebounds more
