@@ -379,7 +379,7 @@ def run_simulation(
     desc: str = "run",
     params=None,
     state=None,
-    batched: bool = False,
+    batched: bool | Callable = False,
     every: int = 1,
     events: list | None = None,
 ):
@@ -388,7 +388,9 @@ def run_simulation(
     stop the run, a pair-list overflow grows the list and re-runs the step.
 
     ``params``/``state`` override the record's (a batch passes stacked ones,
-    ``batched=True`` vmaps the steps over their leading axis). ``every``:
+    ``batched=True`` vmaps the steps over their leading axis; a callable
+    ``batched(step) -> step`` builds the batched steps instead, e.g.
+    :func:`~ibmdem_jax.core.sharding.batch_map`, a vmap run per device). ``every``:
     observe after every ``every`` steps (the free phase's step count must be
     a multiple; a guarded unit is then ``every`` steps). ``events`` collects
     the driver's recoveries (step, message). Returns ``(state, series)`` with
@@ -400,7 +402,8 @@ def run_simulation(
     state = sim.state if state is None else state
     step, pre = sim.step, sim.pre_step
     if batched:
-        step, pre = jax.vmap(step), (jax.vmap(pre) if pre is not None else None)
+        vec = jax.vmap if batched is True else batched
+        step, pre = vec(step), (vec(pre) if pre is not None else None)
     n_free = sim.n_steps - sim.n_pre
     every = int(every)
     if every < 1 or n_free % every:

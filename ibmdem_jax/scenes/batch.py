@@ -14,6 +14,15 @@ substep count), are refused with a ``ValueError`` naming the parameter.
 ``simulate_batch(scene_name, param_sets)`` returns per-member series and
 metrics computed by the scene's own metric function, so a batched member
 reports exactly what ``ibmdem run`` would report for it at that ``dt``.
+
+Devices: the stacked parameters and initial state are split along the batch
+axis across ``devices`` (default: all visible devices) with
+:mod:`ibmdem_jax.core.sharding`, so each jitted chunk of the rollout runs
+SPMD, every device advancing its share of the members; a batch is padded to
+a multiple of the device count by repeating its last member, and the padded
+members are dropped from the series and metrics. The per-step observations are
+gathered (replicated) inside the chunk, so each host reads the whole series
+back, on one host or several (``docs/multi_device.md``).
 """
 
 from __future__ import annotations
@@ -21,6 +30,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from ..core.sharding import batch_map, batch_mesh, replicated, shard_batch, unpad
 from ..coupling.assemble import make_simulation, natural_dt, run_simulation
 from . import registry
 
@@ -29,7 +39,7 @@ def _stack(trees):
     return jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *trees)
 
 
-def simulate_batch(scene_name: str, param_sets: list[dict], progress: bool = True):
+def simulate_batch(scene_name: str, param_sets: list[dict], progress: bool = True, devices=None):
     """Run ``len(param_sets)`` members of ``scene_name`` at once.
 
     Args:
@@ -37,11 +47,18 @@ def simulate_batch(scene_name: str, param_sets: list[dict], progress: bool = Tru
         param_sets: resolved parameter dicts (``SceneSpec.resolve``); the keys
             in the spec's ``static_keys`` must agree.
         progress: tqdm progress bar.
+        devices: the devices the batch is split across (default: all,
+            ``jax.devices()``), see :mod:`ibmdem_jax.core.sharding`.
 
     Returns:
         ``(series, metrics, info)``: per-member series dicts and metric dicts
         (the scene's own definitions) and the shared ``dt``, ``n_sub``,
-        ``n_steps``, ``n_pre``, ``grid``.
+        ``n_steps``, ``n_pre``, ``grid``, ``layout`` (the
+        :class:`~ibmdem_jax.core.sharding.BatchLayout`: mesh, size, padded
+        size) and ``state``: the final batched state as the devices hold it,
+        sharded, with leading axis ``layout.padded`` (the one output that
+        keeps the padded members: cutting them would gather the state onto
+        every device; ``sharding.unpad(state, layout)`` does that).
     """
     if not param_sets:
         raise ValueError("param_sets is empty; allowed: one or more parameter sets")
@@ -64,18 +81,25 @@ def simulate_batch(scene_name: str, param_sets: list[dict], progress: bool = Tru
         if (other.n_sub, other.n_steps, other.n_pre) != (sim.n_sub, sim.n_steps, sim.n_pre):
             raise ValueError(f"param_sets[{i}] needs other substeps/steps than param_sets[0]")
     n = len(param_sets)
-    _, joined = run_simulation(
+    mesh = batch_mesh(devices)
+    # the state is split across the devices; the parameters (a few numbers a
+    # member), which the jitted chunks close over, are padded and replicated
+    state, layout = shard_batch(_stack([s.state for s in sims]), mesh=mesh, size=n)
+    params, _ = shard_batch(_stack([s.params for s in sims]), mesh=mesh, size=n, replicate=True)
+    vobserve = jax.vmap(spec.observe)
+    state, joined = run_simulation(
         sim,
-        jax.vmap(spec.observe),
+        lambda s: replicated(vobserve(s), layout),
         progress=progress,
         desc=f"{scene_name} x{n}",
-        params=_stack([s.params for s in sims]),
-        state=_stack([s.state for s in sims]),
-        batched=True,
+        params=params,
+        state=state,
+        batched=lambda f: batch_map(f, layout),
     )
-    # (steps, n, ...) -> per member (steps, ...)
+    # (steps, padded, ...) -> per member (steps, ...), padded members dropped
+    joined = unpad(joined, layout, axis=1)
     members = [{k: v[:, i] for k, v in joined.items()} for i in range(n)]
     metrics = [spec.metrics(ser, p, sim) for ser, p in zip(members, param_sets)]
     info = {"dt": sim.dt, "n_sub": sim.n_sub, "n_steps": sim.n_steps, "n_pre": sim.n_pre}
-    info["grid"] = sim.grid
+    info.update(grid=sim.grid, layout=layout, state=state)
     return members, metrics, info
