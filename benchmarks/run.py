@@ -5,6 +5,7 @@
     python benchmarks/run.py accuracy [--quick] [--json FILE]
     python benchmarks/run.py effects  [--quick] [--json FILE]
     python benchmarks/run.py stopping_angle [--quick] [--json FILE]
+    python benchmarks/run.py gradient [--quick] [--json FILE]
 
 Timings use compiled ``lax.scan`` rollouts, warm-up excluded, median of
 several repeats. Results go to ``benchmarks/results/`` unless ``--json`` says
@@ -19,7 +20,7 @@ import sys
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
-SUITES = ("fluid", "dem", "accuracy", "effects", "stopping_angle")
+SUITES = ("fluid", "dem", "accuracy", "effects", "stopping_angle", "gradient")
 
 
 def main(argv: list[str]) -> int:

@@ -104,7 +104,23 @@ def implicit_normal_speed(
 
     if lub is None and spring is not None:
         return dry_normal_speed(ustar, h0, dt, winv, *spring)
+    # Newton on frozen inputs; the derivative of the root comes from the
+    # implicit function theorem, du/dtheta = -(dg/dtheta) / g'(u), so reverse
+    # mode stores no iteration (the value is the Newton root, unchanged)
+    sg = jax.lax.stop_gradient
+    frozen = jax.tree_util.tree_map(sg, (ustar, h0, dt, winv, spring, lub, extra, lub_sep))
+    u0 = _newton_root(*frozen, iters)
+    g_of, impulse = _residual(ustar, h0, dt, winv, spring, lub, extra, lub_sep)
+    g, gp = jax.jvp(g_of, (u0,), (jnp.ones_like(u0),))  # g is elementwise in u
+    step = -g / sg(jnp.where(gp > 0, gp, 1.0))
+    u = u0 + (step - sg(step))
+    j, jd = impulse(u)
+    return u, j, jd
 
+
+def _residual(ustar, h0, dt, winv, spring, lub, extra, lub_sep):
+    """``(g, impulse)``: the root function g(u) = u (1 + extra) - ustar + winv J(u)
+    of :func:`implicit_normal_speed` and J(u) with its dashpot part."""
     l0 = None
     if lub is not None:
         c0, eta, cut = lub
@@ -133,6 +149,20 @@ def implicit_normal_speed(
     def g_of(u):
         return u * ex1 - ustar + winv * impulse(u)[0]
 
+    return g_of, impulse
+
+
+def _newton_root(ustar, h0, dt, winv, spring, lub, extra, lub_sep, iters: int):
+    """The root of g by bracketed Newton (see :func:`implicit_normal_speed`)."""
+    g_of, impulse = _residual(ustar, h0, dt, winv, spring, lub, extra, lub_sep)
+    ex1 = 1.0 if extra is None else 1.0 + extra
+    c0 = eta = cut = k = gamma = d0 = m0 = None
+    if lub is not None:
+        c0, eta, cut = lub
+    if spring is not None:
+        k, gamma = spring
+        d0 = jnp.maximum(-h0, 0.0)
+        m0 = jnp.minimum(h0, 0.0)
     # g is increasing, with kinks where h1 = 0, h1 = cut and where the clip
     # switches; between kinks it is linear or convex. Bracket the root by the
     # kinks; then Newton on that piece (slope of the piece, bisection if a
@@ -178,8 +208,7 @@ def implicit_normal_speed(
         return jnp.where(g == 0, u, un), a, b
 
     u, _, _ = jax.lax.fori_loop(0, iters, body, (hi, lo, hi))
-    j, jd = impulse(u)
-    return u, j, jd
+    return u
 
 
 def dry_normal_speed(ustar, h0, dt, winv, k, gamma):

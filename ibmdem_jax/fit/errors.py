@@ -3,7 +3,7 @@
 For residuals ``r(theta)`` (shape (n,)) of ``p`` fitted physical parameters
 and the loss ``L = 0.5 sum r^2``, at the optimum ``theta*``:
 
-    J = d r / d theta (n, p)             (forward-mode AD, ``jax.jacfwd``)
+    J = d r / d theta (n, p)             (reverse-mode AD, ``jax.jacrev``)
     sigma^2 = sum r(theta*)^2 / (n - p)  (residual variance, n > p)
     Cov(theta*) = sigma^2 (J^T J)^-1     (Gauss-Newton: Hessian of L ~ J^T J)
     SE_i = sqrt(Cov_ii),  rho_ij = Cov_ij / (SE_i SE_j)
@@ -71,7 +71,8 @@ def jacobian(residuals, theta: dict, names) -> tuple[np.ndarray, np.ndarray]:
         return residuals({**fixed, **{n: vec[i] for i, n in enumerate(names)}})
 
     vec = jnp.asarray([theta[n] for n in names])
-    r, jac = jax.jit(lambda v: (r_of(v), jax.jacfwd(r_of)(v)))(vec)
+    # reverse mode: the checkpointed adjoints (resolved tier, diffrax) are reverse-only
+    r, jac = jax.jit(lambda v: (r_of(v), jax.jacrev(r_of)(v)))(vec)
     return np.asarray(r, np.float64), np.asarray(jac, np.float64).reshape(len(r), len(names))
 
 

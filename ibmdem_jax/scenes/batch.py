@@ -73,6 +73,11 @@ def simulate_batch(scene_name: str, param_sets: list[dict], progress: bool = Tru
                     f"param_sets[{i}][{k!r}] = {p[k]!r} differs from param_sets[0] "
                     f"({ref[k]!r}); a batch shares {k!r} (it sets shapes or statics)"
                 )
+    if ref.get("tier", "resolved") != "resolved":
+        raise ValueError(
+            f"param_sets[0]['tier'] = {ref['tier']!r}; a batch runs the resolved tier "
+            "(the ODE tier batches with ibmdem_jax.ode.restitution_curve)"
+        )
     scenes = [spec.build(p) for p in param_sets]
     dt = min(natural_dt(s) for s in scenes)
     sims = [make_simulation(s, dt=dt) for s in scenes]

@@ -41,7 +41,7 @@ import sys
 import numpy as np
 
 from ..observables import measure
-from .registry import RunResult, SceneSpec, register
+from .registry import Param, RunResult, SceneSpec, register
 from .settling import PARAMS as SETTLING_PARAMS
 from .settling import STATIC_KEYS, base_metrics, grid_attrs, observe, simulate
 from .settling import build as settling_build
@@ -67,6 +67,16 @@ def _params():
         if prm.name in DEFAULTS:
             prm = dataclasses.replace(prm, default=DEFAULTS[prm.name])
         out.append(prm)
+    out.append(
+        Param(
+            "tier",
+            "resolved",
+            "-",
+            "model: 'resolved' IBM/DEM (geometry 3d|axisymmetric) or 'ode' (normal motion)",
+            str,
+            choices=("resolved", "ode"),
+        )
+    )
     return tuple(out)
 
 
@@ -146,10 +156,25 @@ def metrics(series: dict, p: dict, sim) -> dict:
 
 
 def run(scene, p: dict, progress: bool = True) -> RunResult:
+    if p.get("tier", "resolved") == "ode":
+        return run_ode(p)
     state, series, sim = simulate(scene, p, progress, "rebound")
     return RunResult(
         metrics=metrics(series, p, sim), steps=sim.n_steps, series=series, attrs=grid_attrs(sim)
     )
+
+
+def run_ode(p: dict) -> RunResult:
+    """The same case on the ODE tier (:mod:`ibmdem_jax.ode`): the same
+    metrics, summary and series, from the sphere's normal-motion ODE."""
+    from ..ode.scene import simulate_ode
+
+    series, info = simulate_ode(p)
+    m = base_metrics(series, p, n_pre=info["n_pre"])
+    m.update(rebound_metrics(series, p, info["n_pre"]))
+    m.update({"dt": info["dt"], "substeps": None, "tier": "ode"})
+    attrs = {"dt": info["dt"], "tier": "ode"}
+    return RunResult(metrics=m, steps=info["n_steps"], series=series, attrs=attrs)
 
 
 SPEC = register(
@@ -159,7 +184,7 @@ SPEC = register(
         PARAMS,
         build,
         run,
-        static_keys=STATIC_KEYS,
+        static_keys=STATIC_KEYS + ("tier",),
         observe=observe,
         metrics=metrics,
     )
