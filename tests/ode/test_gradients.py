@@ -2,7 +2,8 @@
 
 A 3 mm steel sphere at St ~ 120 (mu = 0.02 Pa s) released 0.5 D above the wall
 at 0.5 m/s, run to its first apex (``until='apex'``): a misfit of the gap
-trajectory and the apex, differentiated w.r.t. e_max, eta/R, t_c and mu.
+trajectory and the apex (the located w = 0 after lift-off, ``z_final``),
+differentiated w.r.t. e_max, eta/R, t_c and mu.
 
 Tolerances. Every kink of the vector field is a phase boundary (module doc of
 ``ode.model``), so the discrete solution is smooth in the parameters up to the
@@ -11,7 +12,7 @@ changes. Central differences then carry truncation O(h^2) and noise
 ~rtol / (h |d ln f / d ln p|); the weakest sensitivity is the apex's to t_c
 (d ln apex / d ln t_c = -6e-3). With h = 1e-3 p and Richardson's combination
 of h and 2h (truncation O(h^4)) the noise is < 2e-6 and the measured
-agreement 1e-8 .. 1.2e-5, inside the 1e-4 asserted.
+agreement 3e-10 .. 1.0e-5 (worst: t_c), inside the 1e-4 asserted.
 """
 
 import equinox as eqx
