@@ -110,16 +110,18 @@ def restitution_curve(
     (B,)): release speed at the gap ``z0_over_d`` D; outputs at ``n_out``
     times over [0, ``t_end``] [s] (a run stops at its apex or at ``t_end``).
     Solver options as :func:`.solve.ode_solve` (``max_steps`` per phase: the
-    extrema buffers' size, which sets the cost under vmap).
+    extrema buffers' size, which sets the cost under vmap). Runs in float64
+    whatever the global setting.
     """
-    if not isinstance(members, OdeParams):
-        members = members_from_stokes(members, OdeParams() if base is None else base, u_in)
-    dtype = jnp.result_type(float)
-    B = max([jnp.shape(x)[0] for x in jax.tree.leaves(members) if jnp.ndim(x)] or [1])
-    members = jax.tree.map(lambda x: jnp.broadcast_to(x, (B,)), members)
-    u = jnp.broadcast_to(jnp.asarray(u_in, dtype), (B,))
-    ts = jnp.linspace(0.0, t_end, n_out, dtype=dtype)
     opts = dict(
         solver=solver, adjoint=adjoint, rtol=rtol, atol=atol, max_steps=max_steps, n_phases=n_phases
     )
-    return _curve(members, u, jnp.asarray(z0_over_d, dtype), ts, opts)
+    with jax.enable_x64(True):  # the solve needs float64 (:func:`.solve.ode_solve`)
+        f64 = jnp.float64
+        if not isinstance(members, OdeParams):
+            members = members_from_stokes(members, OdeParams() if base is None else base, u_in)
+        B = max([jnp.shape(x)[0] for x in jax.tree.leaves(members) if jnp.ndim(x)] or [1])
+        members = jax.tree.map(lambda x: jnp.broadcast_to(jnp.asarray(x, f64), (B,)), members)
+        u = jnp.broadcast_to(jnp.asarray(u_in, f64), (B,))
+        ts = jnp.linspace(0.0, t_end, n_out, dtype=f64)
+        return _curve(members, u, jnp.asarray(z0_over_d, f64), ts, opts)

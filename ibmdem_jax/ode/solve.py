@@ -224,9 +224,16 @@ def ode_solve(
     ``extrema`` also returns the extrema of w and of the gap (saves every
     step); ``until`` = ``'end'`` (``ts[-1]``) or ``'apex'`` (module doc).
     jit/vmap/grad-able in ``params``, ``z0``, ``w0``, ``t0`` and ``ts``; the
-    keyword options are static (changing them recompiles).
+    keyword options are static (changing them recompiles). Needs float64
+    (``jax_enable_x64``); refused otherwise.
     """
     dtype = jnp.result_type(float)
+    if dtype != jnp.float64:
+        raise ValueError(
+            "ode_solve needs float64 (its tolerances and crossing location are below float32 "
+            "resolution); enable it: jax.config.update('jax_enable_x64', True) or run inside "
+            "`with jax.enable_x64(True):`"
+        )
     return _solve(
         params,
         jnp.asarray(z0, dtype),
