@@ -39,7 +39,9 @@ c = lub_cutoff_ratio, d_r = d + e):
     ``DEMParams.lub_separation`` (0: the film cavitates on separation);
   * the film part acts for 0 < gap only (in overlap the DEM's eq. (6) is
     off, ``contact.implicit_normal_speed`` clips the gap at 0), the regular
-    part keeps its contact value ``K_reg(e)`` in overlap;
+    part keeps its contact value ``K_reg(e)`` in overlap (in free flight the
+    formulas are continued to gaps >= -eta/2, reached only inside the step
+    in which the crossing of z = 0 is located);
 - contact ``F_n = max(0, k_n delta + gamma_n d(delta)/dt)`` for overlap
   ``delta = -z > 0``, the linear spring-dashpot of Izard et al. 2013, sec.
   2.2 (``dem.contact.normal_coeffs``, "paper" mode), with the effective mass
