@@ -6,6 +6,7 @@
     python benchmarks/run.py effects  [--quick] [--json FILE]
     python benchmarks/run.py stopping_angle [--quick] [--json FILE]
     python benchmarks/run.py gradient [--quick] [--json FILE]
+    python benchmarks/run.py fit_gondret [--quick] [--tiers ode,axisymmetric] [--json FILE]
 
 Timings use compiled ``lax.scan`` rollouts, warm-up excluded, median of
 several repeats. Results go to ``benchmarks/results/`` unless ``--json`` says
@@ -20,7 +21,7 @@ import sys
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
-SUITES = ("fluid", "dem", "accuracy", "effects", "stopping_angle", "gradient")
+SUITES = ("fluid", "dem", "accuracy", "effects", "stopping_angle", "gradient", "fit_gondret")
 
 
 def main(argv: list[str]) -> int:

@@ -2,7 +2,7 @@
 
     ibmdem fit rebound --data FILE --params eta,e_max [--tier ode|axisymmetric|3d]
                        [--set KEY=VALUE ...] [--method lbfgs|adam] [--max-iter N]
-                       [--kind points|trajectory] --summary FIT.json [--quiet]
+                       [--kind points|trajectory] [--t-max S] --summary FIT.json [--quiet]
 
 ``--set`` resolves the case exactly as ``ibmdem run rebound`` does; the
 fitted parameters start from its values. ``--data`` is read by
@@ -36,6 +36,9 @@ def add_parser(sub) -> None:
     p.add_argument("--method", default="lbfgs", help="optimiser: lbfgs or adam")
     p.add_argument("--max-iter", type=int, default=200, help="most optimiser updates")
     p.add_argument("--kind", default=None, help="data kind: points or trajectory")
+    p.add_argument(
+        "--t-max", type=float, default=None, help="fit a trajectory up to t_max after contact [s]"
+    )
     p.add_argument("--summary", required=True, metavar="FIT.json", help="write the fit summary")
     p.add_argument("--quiet", action="store_true", help="no printout")
     p.set_defaults(func=cmd_fit)
@@ -66,6 +69,7 @@ def _run(args):
     from ..scenes import registry
     from .data import load_fit_data
     from .optimize import fit
+    from .residuals import fit_window
     from .tiers import check_names, get_tier
 
     if args.scene not in FITTABLE:
@@ -80,7 +84,7 @@ def _run(args):
             f"unknown parameter {err.args[0]!r} for scene {spec.name!r}; valid keys: {valid}"
         ) from None
     use_dtype(p["dtype"])
-    data = load_fit_data(args.data, kind=args.kind)
+    data = fit_window(load_fit_data(args.data, kind=args.kind), args.t_max)
     residuals, initial = get_tier(args.tier)(p, data, names)
     missing = [n for n in names if n not in initial]
     if missing:

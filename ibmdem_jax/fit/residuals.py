@@ -32,6 +32,32 @@ def data_times(data) -> np.ndarray:
     return t
 
 
+def fit_window(data, t_max: float | None):
+    """The trajectory data up to ``t_max`` [s] after the measured contact
+    (all of it for None); ``ValueError`` if fewer than 3 samples remain."""
+    if t_max is None or data.kind != "trajectory":
+        return data
+    import dataclasses
+
+    keep = data_times(data) <= float(t_max)
+    if keep.sum() < 3:
+        raise ValueError(f"t_max = {t_max!r} s keeps {int(keep.sum())} samples; allowed >= 3")
+    arrays = {k: np.asarray(v)[keep] for k, v in data.arrays.items()}
+    return dataclasses.replace(data, arrays=arrays)
+
+
+def covering_t_end(p: dict, data, margin: float = 5e-3) -> float:
+    """A ``t_end`` [s] for the case ``p`` that covers the measured trajectory:
+    the release-to-contact time at the release speed (``(release_height - R)
+    / release_velocity``, the prescribed approach included) plus the data's
+    span after contact plus ``margin``; never below ``p['t_end']``."""
+    if data.kind != "trajectory":
+        return float(p["t_end"])
+    drop = float(p["release_height"]) - 0.5 * float(p["diameter"])
+    v = max(float(p["release_velocity"]), 1e-9)
+    return max(float(p["t_end"]), drop / v + float(data_times(data).max()) + margin)
+
+
 def trajectory_residuals(trajectory, data, diameter: float, t_start: float = -np.inf):
     """``residuals(theta) -> (n,)`` for trajectory data (module doc).
 

@@ -70,10 +70,15 @@ def rebound_forward(p: dict, *, adjoint=None):
 
 def _tier(geometry: str):
     def factory(p: dict, data, names: tuple):
-        from .residuals import points_residuals, restitution_of, trajectory_residuals
+        from .residuals import (
+            covering_t_end,
+            points_residuals,
+            restitution_of,
+            trajectory_residuals,
+        )
         from .tiers import initial_values
 
-        p = dict(p, geometry=geometry)
+        p = dict(p, geometry=geometry, t_end=covering_t_end(p, data))
         bad = sorted(set(names) - set(LEAVES))
         if bad:
             raise ValueError(f"tier {geometry!r} cannot fit {bad}; it takes {sorted(LEAVES)}")
