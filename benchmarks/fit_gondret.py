@@ -54,17 +54,17 @@ def _rms(residuals, theta):
     return float(np.sqrt(np.mean(r**2)))
 
 
-def run_tier(tier: str, res: int, max_iter: int) -> list:
+def run_tier(tier: str, res: int, max_iter: int, names=NAMES) -> list:
     from ibmdem_jax.fit import fit, get_tier
 
     rows = []
     for cal, val in ((27, 152), (152, 27)):
         p_cal, p_val = _case(cal, tier, res), _case(val, tier, res)
-        r_cal, init = get_tier(tier)(p_cal, _data(cal), NAMES)
-        r_val, init_v = get_tier(tier)(p_val, _data(val), NAMES)
+        r_cal, init = get_tier(tier)(p_cal, _data(cal), names)
+        r_val, init_v = get_tier(tier)(p_val, _data(val), names)
         before = {"calibration": _rms(r_cal, init), "validation": _rms(r_val, init_v)}
         t0 = time.perf_counter()
-        result = fit(r_cal, init, NAMES, method="lbfgs", max_iter=max_iter)
+        result = fit(r_cal, init, names, method="lbfgs", max_iter=max_iter)
         wall = time.perf_counter() - t0
         fitted = {**init_v, **result.fitted}
         after = {"calibration": _rms(r_cal, result.fitted), "validation": _rms(r_val, fitted)}
@@ -85,10 +85,11 @@ def run_tier(tier: str, res: int, max_iter: int) -> list:
                 "rms_misfit_over_D_after": after,
             }
         )
+        vals = ", ".join(
+            f"{n} {result.fitted[n]:.4g} (+-{result.standard_error[n]:.2g})" for n in names
+        )
         print(
-            f"{tier:>12s} cal St {cal:3d}: eta/R {result.fitted['eta']:.3g} "
-            f"(+-{result.standard_error['eta']:.2g}), e_max {result.fitted['e_max']:.3f} "
-            f"(+-{result.standard_error['e_max']:.2g}); misfit cal {before['calibration']:.4f}"
+            f"{tier:>12s} cal St {cal:3d}: {vals}; misfit cal {before['calibration']:.4f}"
             f" -> {after['calibration']:.4f}, val St {val} {before['validation']:.4f} -> "
             f"{after['validation']:.4f}; {wall:.1f} s",
             flush=True,
@@ -101,12 +102,14 @@ def main(argv=None) -> dict:
     ap.add_argument("--quick", action="store_true", help="resolved tier at D/dx = 6")
     ap.add_argument("--tiers", default="ode,axisymmetric")
     ap.add_argument("--max-iter", type=int, default=40)
+    ap.add_argument("--params", default=",".join(NAMES), help="fitted names (eta,e_max)")
     ap.add_argument("--json", default=str(RESULTS / "fit_gondret.json"))
     args = ap.parse_args(argv)
     jax.config.update("jax_enable_x64", True)
     res = 6 if args.quick else 10
-    out = {"machine": machine(), "names": list(NAMES), "paper_eta_over_R": 4e-4, "rows": []}
+    names = tuple(args.params.split(","))
+    out = {"machine": machine(), "names": list(names), "paper_eta_over_R": 4e-4, "rows": []}
     for tier in args.tiers.split(","):
-        out["rows"] += run_tier(tier, res, args.max_iter)
+        out["rows"] += run_tier(tier, res, args.max_iter, names)
     write_json(out, args.json)
     return out

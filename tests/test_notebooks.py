@@ -20,7 +20,6 @@ NOTEBOOKS = pathlib.Path(__file__).resolve().parents[1] / "notebooks"
 @pytest.mark.parametrize("name", ["fit_restitution.ipynb"])
 def test_notebook_executes(name, tmp_path, monkeypatch):
     monkeypatch.setenv("IBMDEM_NOTEBOOK_SMALL", "1")
-    monkeypatch.setenv("MPLBACKEND", "Agg")
     nb = nbformat.read(NOTEBOOKS / name, as_version=4)
     client = nbclient.NotebookClient(
         nb, timeout=900, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}

@@ -70,11 +70,45 @@ class Box(eqx.Module):
         return f"[{self.lo:g}, {self.hi:g}], x = lo + (hi - lo) sigmoid(u)"
 
 
-#: Parametrisation of each fittable parameter (scene keys, SI units).
+class LogBox(eqx.Module):
+    """``x = exp(log lo + (log hi - log lo) sigmoid(u))``, ``x`` in ``(lo, hi)``:
+    a bounded parameter spanning decades (a roughness eta/R).
+
+    Attributes:
+        lo, hi: the bounds (``0 < lo < hi``), in the parameter's unit.
+        eps: a start value on a bound is moved ``eps`` of the log range inside.
+    """
+
+    lo: float = eqx.field(static=True)
+    hi: float = eqx.field(static=True)
+    eps: float = eqx.field(static=True, default=1e-6)
+
+    def __check_init__(self):
+        if not 0.0 < self.lo < self.hi:
+            raise ValueError(f"LogBox: need 0 < lo < hi; got lo = {self.lo:g}, hi = {self.hi:g}")
+
+    def forward(self, u):
+        a, b = jnp.log(self.lo), jnp.log(self.hi)
+        return jnp.exp(a + (b - a) * jax.nn.sigmoid(u))
+
+    def inverse(self, x, field: str = "value"):
+        check_range(field, x, self.lo, self.hi)
+        a, b = jnp.log(self.lo), jnp.log(self.hi)
+        s = jnp.clip((jnp.log(jnp.asarray(x)) - a) / (b - a), self.eps, 1.0 - self.eps)
+        return jnp.log(s) - jnp.log1p(-s)
+
+    def describe(self) -> str:
+        return f"[{self.lo:g}, {self.hi:g}], log x = log lo + log(hi/lo) sigmoid(u)"
+
+
+#: Parametrisation of each fittable parameter (scene keys, SI units). The
+#: roughness eta/R is bounded to [1e-6, 0.1]: a film thinner than a millionth
+#: of the radius, or a roughness above a tenth of it, is not a lubricated
+#: contact (a fit that runs to a bound says the model misses the data).
 DEFAULT_TRANSFORMS = {
     "t_c": Positive(),
     "e_max": Box(0.0, 1.0),
-    "eta": Positive(),
+    "eta": LogBox(1e-6, 0.1),
     "lub_cutoff": Positive(),
     "lub_separation": Box(0.0, 1.0),
     "mu": Positive(),

@@ -7,7 +7,7 @@ import pytest
 
 from ibmdem_jax.fit.errors import jacobian
 from ibmdem_jax.fit.optimize import fit
-from ibmdem_jax.fit.transforms import Box
+from ibmdem_jax.fit.transforms import Box, Positive
 
 NAMES = ("t_c", "e_max", "eta")
 
@@ -102,7 +102,8 @@ def test_combination_only_names_both():
     def residuals(th):  # only the product t_c * eta is determined
         return th["t_c"] * th["eta"] * x - y
 
-    res = fit(residuals, {"t_c": 1.0, "eta": 1.0}, ("t_c", "eta"))
+    free = {"eta": Positive()}  # a generic positive parameter, not the bounded roughness
+    res = fit(residuals, {"t_c": 1.0, "eta": 1.0}, ("t_c", "eta"), transforms=free)
     assert res.fitted["t_c"] * res.fitted["eta"] == pytest.approx(2.0, rel=1e-8)
     assert res.standard_error == {"t_c": np.inf, "eta": np.inf}
     assert "do not constrain t_c, eta" in res.message
@@ -187,6 +188,7 @@ def test_non_finite_loss_stops_and_keeps_last_finite_iterate():
         residuals,
         {"eta": 1.0},
         ("eta",),
+        transforms={"eta": Positive()},
         method="adam",
         learning_rate=1.0,
         callback=lambda k, th, loss: seen.append(th["eta"]),

@@ -62,7 +62,7 @@ def test_out_of_domain_names_the_field():
 def test_default_table_and_unknown_names():
     assert set(FIVE) | {"mu", "rho_p"} == set(DEFAULT_TRANSFORMS)
     tr = resolve_transforms(FIVE)
-    assert [type(t).__name__ for t in tr] == ["Positive", "Box", "Positive", "Positive", "Box"]
+    assert [type(t).__name__ for t in tr] == ["Positive", "Box", "LogBox", "Positive", "Box"]
     with pytest.raises(ValueError, match="'bogus' has no parametrisation; allowed: t_c, e_max"):
         resolve_transforms(("eta", "bogus"))
     # a caller's table extends the default one
@@ -76,3 +76,15 @@ def test_transforms_are_differentiable():
     assert float(jax.grad(Positive().forward)(jnp.log(2.0))) == pytest.approx(2.0, rel=1e-14)
     g = float(jax.grad(Box(0.0, 2.0).forward)(0.0))
     assert g == pytest.approx(0.5, rel=1e-14)
+
+
+@settings(deadline=None)
+@given(st.floats(-5.9, -1.1), st.floats(-40.0, 40.0))
+def test_log_box_round_trip_and_range(log10_x, u):
+    from ibmdem_jax.fit.transforms import LogBox
+
+    box = LogBox(1e-6, 0.1)
+    x = 10.0**log10_x
+    assert abs(float(box.forward(box.inverse(x))) / x - 1) < 1e-9
+    y = float(box.forward(jnp.asarray(u)))
+    assert 1e-6 * (1 - 1e-12) <= y <= 0.1 * (1 + 1e-12)  # to round-off at the bounds

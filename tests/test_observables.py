@@ -1,0 +1,98 @@
+"""Rebound observables read off a trajectory (ibmdem_jax.observables).
+
+A ballistic bounce, approach at v_in under gravity and drag-free flight after
+a rebound at e v_in, is a pair of parabolas: the experiment-defined fits are
+exact on it, for any sampling phase (hypothesis). The smooth variants (logistic
+windows of width s, softmin of width sigma) converge to the hard definition as
+the widths go to zero, and give non-zero gradients where the hard contact
+frame has none.
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ibmdem_jax.data import measured_rebound
+from ibmdem_jax.observables import apex, contact_frame, rebound_observables, trajectory_misfit
+
+G = 9.81
+
+
+def bounce(v_in, e, tc=0.05, dt=2e-4, phase=0.3, t_end=0.12):
+    """Gap of a sphere falling at v_in (decelerating at g/4, like drag), hitting
+    the wall at tc and leaving it at e v_in under g, sampled every dt."""
+    t = (np.arange(int(t_end / dt)) + phase) * dt
+    s = t - tc
+    before = -v_in * s + 0.125 * G * s**2  # gap > 0 for s < 0, speed v_in at contact
+    after = e * v_in * s - 0.5 * G * s**2
+    return t, np.where(s < 0, before, np.maximum(after, 0.0))
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    v_in=st.floats(0.2, 1.0),
+    e=st.floats(0.2, 0.95),
+    phase=st.floats(0.0, 1.0),
+    dt=st.sampled_from([1e-4, 2.5e-4, 5e-4, 2e-3]),
+)
+def test_fits_are_exact_on_a_ballistic_bounce(v_in, e, phase, dt):
+    t, gap = bounce(v_in, e, dt=dt, phase=phase)
+    o = rebound_observables(jnp.asarray(t), jnp.asarray(gap))
+    # exact parabolas: only round-off remains (float64, condition ~1e4)
+    assert abs(float(o["impact_velocity"]) / v_in - 1) < 1e-8
+    assert abs(float(o["restitution"]) / e - 1) < 1e-8
+    assert abs(float(o["t_contact"]) - 0.05) < 1e-9
+    top = float(apex(jnp.asarray(t), jnp.asarray(gap), o["t_contact"]))
+    # the largest sample lies within dt of the apex: error <= g dt^2 / 8
+    assert 0 <= (e * v_in) ** 2 / (2 * G) - top <= G * dt**2 / 8 + 1e-15
+
+
+def test_smooth_variants_converge_to_the_hard_definition():
+    t, gap = bounce(0.6, 0.7, dt=2.5e-4, phase=0.37)
+    t, gap = jnp.asarray(t), jnp.asarray(gap)
+    hard = rebound_observables(t, gap)
+    errs = []
+    for s in (1e-4, 1e-5, 1e-6, 1e-7):
+        soft = rebound_observables(t, gap, soft_time=s, soft_gap=1e-3 * s / 1e-4)
+        errs.append(abs(float(soft["restitution"] - hard["restitution"])))
+    assert errs[-1] < 1e-9 and all(b <= a for a, b in zip(errs, errs[1:]))
+    a_hard = apex(t, gap, hard["t_contact"])
+    a_soft = apex(t, gap, hard["t_contact"], soft_gap=1e-9)
+    assert abs(float(a_soft - a_hard)) < 1e-12
+
+
+def test_smooth_contact_frame_has_gradients_where_the_hard_one_has_none():
+    t, gap = bounce(0.6, 0.7, dt=2.5e-4, phase=0.37)
+    t, gap = jnp.asarray(t), jnp.asarray(gap)
+    g_hard = jax.grad(lambda g: contact_frame(t, g))(gap)
+    g_soft = jax.grad(lambda g: contact_frame(t, g, soft_gap=2e-5))(gap)
+    assert float(jnp.max(jnp.abs(g_hard))) == 0.0
+    assert float(jnp.max(jnp.abs(g_soft))) > 0.0
+    # the restitution's gradient w.r.t. the samples is finite in both
+    for kw in ({}, {"soft_time": 1e-4, "soft_gap": 2e-5}):
+        gr = jax.grad(lambda g, kw=kw: rebound_observables(t, g, **kw)["restitution"])(gap)
+        assert bool(jnp.all(jnp.isfinite(gr)))
+
+
+def test_misfit_is_zero_on_its_own_trajectory_and_continuous_in_the_shift():
+    t, gap = bounce(0.6, 0.7, dt=2.5e-4)
+    t, gap = jnp.asarray(t), jnp.asarray(gap)
+    tq = jnp.linspace(-0.04, 0.05, 30) + 1.1e-4
+    ref = jnp.interp(tq + 0.05, t, gap)
+    assert float(jnp.max(jnp.abs(trajectory_misfit(t, gap, 0.05, tq, ref)))) < 1e-15
+    shifts = jnp.linspace(0.05 - 1e-3, 0.05 + 1e-3, 101)
+    r = jax.vmap(lambda s: jnp.sum(trajectory_misfit(t, gap, s, tq, ref) ** 2))(shifts)
+    assert float(jnp.max(jnp.abs(jnp.diff(r)))) < 1e-6  # no jumps
+
+
+def test_the_measured_rebounds_read_like_the_paper():
+    """Gondret et al. 2002 (digitised, 2 ms frames): St 152 impact 0.62 m/s
+    (stated u_in 0.585: the fit extrapolates to the contact instant), e = 0.85,
+    apex 7.47 mm; St 27 (the record starts after the impact) apex 1.97 mm and
+    e = rebound speed / stated u_in = 0.42."""
+    m152, m27 = measured_rebound(152), measured_rebound(27)
+    assert abs(m152["impact_velocity"] - 0.616) < 2e-3 and abs(m152["restitution"] - 0.849) < 2e-3
+    assert abs(m152["apex_gap"] - 7.466e-3) < 1e-6
+    assert abs(m27["apex_gap"] - 1.9722e-3) < 1e-7 and abs(m27["restitution"] - 0.4185) < 1e-3
