@@ -7,6 +7,7 @@
     python benchmarks/run.py stopping_angle [--quick] [--json FILE]
     python benchmarks/run.py gradient [--quick] [--json FILE]
     python benchmarks/run.py fit_gondret [--quick] [--tiers ode,axisymmetric] [--json FILE]
+    python benchmarks/run.py tier_gap [--quick] [--json FILE]
 
 Timings use compiled ``lax.scan`` rollouts, warm-up excluded, median of
 several repeats. Results go to ``benchmarks/results/`` unless ``--json`` says
@@ -21,7 +22,16 @@ import sys
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
-SUITES = ("fluid", "dem", "accuracy", "effects", "stopping_angle", "gradient", "fit_gondret")
+SUITES = (
+    "fluid",
+    "dem",
+    "accuracy",
+    "effects",
+    "stopping_angle",
+    "gradient",
+    "fit_gondret",
+    "tier_gap",
+)
 
 
 def main(argv: list[str]) -> int:

@@ -17,6 +17,7 @@ nbclient = pytest.importorskip("nbclient")
 NOTEBOOKS = pathlib.Path(__file__).resolve().parents[1] / "notebooks"
 
 
+@pytest.mark.slow  # minutes: two fits and a resolved restitution curve
 @pytest.mark.parametrize("name", ["fit_restitution.ipynb"])
 def test_notebook_executes(name, tmp_path, monkeypatch):
     monkeypatch.setenv("IBMDEM_NOTEBOOK_SMALL", "1")

@@ -26,23 +26,19 @@ import json
 import pathlib
 import time
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ..cli import versions  # noqa: E402
-from ..data import (  # noqa: E402
+from ..cli import versions
+from ..data import (
     E_DRY,
     GONDRET_CASES,
     RHO_STEEL,
     legendre_trend,
     measured_rebound,
 )
-from ..io.summary import write_outputs  # noqa: E402
-from ..scenes import registry  # noqa: E402
-from ..scenes.registry import RunResult  # noqa: E402
+from ..io.summary import write_outputs
+from ..scenes import registry
+from ..scenes.registry import RunResult
 
 KEYS = (
     "stokes_dry",
@@ -148,11 +144,16 @@ def _num(x):
 
 
 def plot(cases, sweeps, path, geometry="axisymmetric"):
-    """e/e_dry against Gondret's St = rho_p v D / (9 mu): the simulated and the
+    """Write the figure to ``path`` (off-screen, whatever the caller's backend).
+
+    e/e_dry against Gondret's St = rho_p v D / (9 mu): the simulated and the
     measured restitution both read off the trajectory
     (:func:`ibmdem_jax.observables.measure`), the Legendre et al. (2006)
     trend drawn as a line; the legend sits beside the axes, off the data."""
-    fig, ax = plt.subplots(figsize=(8.2, 4.2))
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(8.2, 4.2))
+    ax = fig.subplots()
     st = np.logspace(0, 4, 200)
     ax.semilogx(st, legendre_trend(st), "k-", lw=1, label="trend exp(-35/St), Legendre et al. 2006")
     for i, s in enumerate(sorted(c for c, v in GONDRET_CASES.items() if v["file"])):
@@ -185,7 +186,6 @@ def plot(cases, sweeps, path, geometry="axisymmetric"):
     )
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def main(argv: list[str] | None = None) -> int:

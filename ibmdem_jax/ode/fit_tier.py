@@ -67,7 +67,8 @@ def _factory(p: dict, data, names: tuple):
     initial = initial_values(p, names)
     with jax.enable_x64(True):
         prm0, z0, w0, t0, ts = ode_case(p)
-    opts = dict(t0=t0, max_steps=max_steps_for(p["t_end"], p["t_c"]))
+    # 4x the scene run's budget: a fit may visit thin films (small eta), which stiffen the ODE
+    opts = dict(t0=t0, max_steps=4 * max_steps_for(p["t_end"], p["t_c"]))
     ts = jnp.asarray(ts, jnp.float64)
     if data.kind == "trajectory":
 

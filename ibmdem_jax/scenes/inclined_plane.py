@@ -351,15 +351,13 @@ def metrics(series: dict, p: dict, sim, events=()) -> dict:
 
 def profiles_figure(series: dict, p: dict, path) -> None:
     """The paper's figure 3b: time-averaged velocity profiles along the bed normal."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # off-screen, whatever the caller's backend
 
     i0 = _window(series, p["average_fraction"])
     H = _lengths(p)[0][2]
     D = p["diameter"]
-    fig, axes = plt.subplots(1, 2 if p["fluid"] else 1, figsize=(8.4, 4.2), squeeze=False)
+    fig = Figure(figsize=(8.4, 4.2))
+    axes = fig.subplots(1, 2 if p["fluid"] else 1, squeeze=False)
     axes = axes[0]
     nz = np.asarray(series["fluid_velocity" if p["fluid"] else "grain_velocity"]).shape[1]
     z = (np.arange(nz) + 0.5) * H / nz
@@ -392,7 +390,6 @@ def profiles_figure(series: dict, p: dict, path) -> None:
         ax.legend(loc="upper left", frameon=False, fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=130)
-    plt.close(fig)
 
 
 def simulate(scene: Scene, p: dict, progress: bool = True):
