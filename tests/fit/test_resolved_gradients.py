@@ -73,13 +73,13 @@ def _case(geom: str, resolution: int, adjoint=None):
     return outputs, sim
 
 
-def _check_against_fd(outputs, x0):
+def _check_against_fd(outputs, x0, rel=FD_REL):
     f = jax.jit(outputs)
     jac = np.asarray(jax.jit(jax.jacrev(outputs))(jnp.asarray(x0)))
     y = np.asarray(f(jnp.asarray(x0)))
     assert np.all(np.isfinite(y)) and 0.2 < y[0] < 1.0  # rebounded
     for i in range(len(x0)):
-        h = FD_REL * x0[i]
+        h = np.broadcast_to(rel, x0.shape)[i] * x0[i]
         e = np.zeros(len(x0))
         e[i] = h
         fd = (np.asarray(f(jnp.asarray(x0 + e))) - np.asarray(f(jnp.asarray(x0 - e)))) / (2 * h)
@@ -112,3 +112,46 @@ def test_forward_mode_matches_reverse_mode():
     _, tangent = jax.jit(lambda x, v: jax.jvp(outputs, (x,), (v,)))(x0, v)
     jac = jax.jit(jax.jacrev(outputs))(x0)
     np.testing.assert_allclose(np.asarray(tangent), np.asarray(jac @ v), rtol=1e-9)
+
+
+@pytest.mark.slow
+def test_gradients_wrt_the_other_leaves_and_the_initial_state():
+    """The same check for lub_cutoff, lub_separation (at 0.5, where eq. (6)
+    acts on separation too), rho_p and the sphere's initial (prescribed)
+    speed, a leaf of the initial state; axisymmetric, D/dx = 6. The speed
+    sets the impact speed, and with it where F_n = 0 falls among the fixed
+    DEM substeps: the restitution has kinks ~1e-5 apart in relative speed
+    here (measured: central FD gives -7.8 at a relative step of 1e-4, -11.6
+    at 1e-5 and -21.37 at 1e-6, AD -21.37), so its step is 1e-6, inside
+    one smooth piece (round-off eps/h ~ 1e-10)."""
+    import equinox as eqx
+
+    box = (3 * D, 3 * D, 5 * D)
+    p = registry.get("rebound").resolve(
+        diameter=D,
+        rho_p=7800.0,
+        rho_f=935.0,
+        mu=0.02,
+        box=box,
+        lateral="wall",
+        release_height=D / 2 + 1.5 * D,
+        release_velocity=0.585,
+        approach_length=0.5 * D,
+        resolution=6,
+        t_end=0.025,
+        lub_separation=0.5,
+        geometry="axisymmetric",
+    )
+    forward, sim = rebound_forward(p)
+    t_start = sim.n_pre * sim.dt
+    names = ("lub_cutoff", "lub_separation", "rho_p")
+
+    def outputs(x):
+        state = eqx.tree_at(
+            lambda s: s.dem.particles.vel, sim.state, sim.state.dem.particles.vel * x[3]
+        )
+        s = forward(dict(zip(names, x[:3])), state)
+        o = rebound_observables(s["t"], s["gap"], t_start=t_start)
+        return jnp.stack([o["restitution"], apex(s["t"], s["gap"], o["t_contact"]) / D])
+
+    _check_against_fd(outputs, np.array([0.5, 0.5, 7800.0, 1.0]), rel=[FD_REL] * 3 + [1e-6])
