@@ -9,8 +9,10 @@ what a few frames preceding the contact frame give. The same function
 measures a simulated trajectory and a measured one (like with like):
 
 1. contact frame ``t0``: the first local minimum of the gap after ``t_start``
-   (its nearest sample; the smooth variant weights the samples of the
-   first-impact region by ``softmax(-(gap - min gap) / soft_gap)``);
+   (its nearest sample), or the first sample in contact (gap <= 0) if that
+   comes first (a sphere that stops on the wall). The smooth variant weights
+   the samples of the first-impact region by ``softmax(-(gap - min gap) /
+   soft_gap)``;
 2. free-flight fits: a least-squares quadratic in time through the samples
    of ``[t0 - guard - window, t0 - guard]`` (approach) and of
    ``[t0 + guard, t0 + guard + window]`` (rebound). ``window = 6 ms`` spans
@@ -59,8 +61,10 @@ def _first_minimum_index(t, gap, t_start):
     prev = jnp.concatenate([gap[:1], gap[:-1]])
     nxt = jnp.concatenate([gap[1:], gap[-1:]])
     idx = jnp.arange(n)
-    # the first sample counts when the record starts at the contact (rising at once)
-    local = (gap <= prev) & (gap < nxt) & valid & (idx < n - 1)
+    # the first sample counts when the record starts at the contact (rising at once);
+    # a sample in contact (gap <= 0) counts too: a sphere that comes to rest on
+    # the wall without rebounding has no clean minimum, only sub-nm chatter
+    local = (((gap <= prev) & (gap < nxt) & (idx < n - 1)) | (gap <= 0)) & valid
     # none (a sphere still falling at the end, or resting): the lowest valid sample
     lowest = jnp.argmin(jnp.where(valid, gap, jnp.inf))
     return jnp.where(jnp.any(local), jnp.argmax(local), lowest)

@@ -163,6 +163,7 @@ def plot(cases, sweeps, path, geometry="axisymmetric"):
     styles = {True: ("r.-", "with lubrication (6)"), False: ("g.--", "without lubrication")}
     for lub, rows in sweeps.items():
         fmt, lab = styles[lub]
+        rows = [r for r in rows if r["stokes_dry"] > 0]  # an impact speed was read
         ax.semilogx(
             [r["stokes_dry"] for r in rows],
             [_num(r["restitution"]) / E_DRY for r in rows],

@@ -25,8 +25,10 @@ Metrics. Two readings of the same rebound, each named for what it measures:
 
 ``stokes`` = (rho_p + rho_f/2) v D / (9 mu) (the paper's, C_M = 1/2) and
 ``stokes_dry`` = rho_p v D / (9 mu) (Gondret's) use ``v = impact_velocity``
-(``contact_impact_velocity`` when the trajectory holds under three samples
-before the contact); ``reynolds`` = rho_f v D / mu. ``reached_wall`` says
+(``contact_impact_velocity``, the largest approach speed, when the
+trajectory holds under three samples before the contact or the sphere does
+not rebound: a sphere that creeps onto the wall arrives at nearly zero
+speed); ``reynolds`` = rho_f v D / mu. ``reached_wall`` says
 whether the sphere touched the wall by ``t_end``; when it did not, the
 rebound metrics are None and a line on stderr says so. ``rebounded``: the
 sphere left the wall (contact rebound speed above 1 % of the impact speed).
@@ -138,9 +140,11 @@ def rebound_metrics(series: dict, p: dict, n_pre: int = 0, label: str = "rebound
         obs = measure(t[start:], gap[start:])
         for k in keys:
             out[k] = obs[k] if np.isfinite(obs[k]) else None
+        v = out["impact_velocity"] or out["contact_impact_velocity"]
         if not out["rebounded"]:
             out.update(rebound_velocity=0.0, restitution=0.0, apex_gap=0.0)
-        v = out["impact_velocity"] or out["contact_impact_velocity"]
+            # a sphere that creeps onto the wall arrives at ~0: its St is the approach's
+            v = out["contact_impact_velocity"]
     out["stokes"] = (p["rho_p"] + 0.5 * p["rho_f"]) * v * D / (9 * mu)
     out["stokes_dry"] = p["rho_p"] * v * D / (9 * mu)
     out["reynolds"] = p["rho_f"] * v * D / mu

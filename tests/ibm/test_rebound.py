@@ -108,5 +108,10 @@ def test_gondret_first_apex_within_25_percent(shared_data, st):
     r = _case(st=st, geometry="axisymmetric", resolution=20, extra={"box_width": 8.0})
     assert r["metrics"]["rebounded"]
     assert abs(r["error"]) < 0.25
-    # the restitution, read off both trajectories by the same function
-    assert abs(r["metrics"]["restitution"] / r["measured_restitution"] - 1) < 0.25
+    # the rebound speed, read off both trajectories by the same function (the
+    # St 27 record starts after the impact, so speeds rather than ratios);
+    # measured at D/dx 20: St 27 0.251 vs 0.217 m/s, St 152 0.425 vs 0.523
+    from ibmdem_jax.data import measured_rebound
+
+    measured = measured_rebound(st)["rebound_velocity"]
+    assert abs(r["metrics"]["rebound_velocity"] / measured - 1) < 0.25
