@@ -70,7 +70,7 @@ def _objective(case, res, adjoint):
     from ibmdem_jax.fit.resolved import rebound_forward
     from ibmdem_jax.observables import rebound_observables, trajectory_misfit
 
-    p = case.registry.get("rebound").resolve(**_case_params(case, res))
+    p = case.case_params("axisymmetric", res)
     forward, sim = rebound_forward(p, adjoint=adjoint)
     t0 = sim.n_pre * sim.dt
     ref = forward({})
@@ -86,24 +86,6 @@ def _objective(case, res, adjoint):
         return 0.5 * jnp.sum(r**2)
 
     return loss
-
-
-def _case_params(case, res):
-    D = case.D
-    return dict(
-        diameter=D,
-        rho_p=7800.0,
-        rho_f=935.0,
-        mu=0.02,
-        box=(3 * D, 3 * D, 5 * D),
-        lateral="wall",
-        release_height=D / 2 + 1.5 * D,
-        release_velocity=0.585,
-        approach_length=0.5 * D,
-        resolution=res,
-        t_end=0.025,
-        geometry="axisymmetric",
-    )
 
 
 def _adjoints():
@@ -142,7 +124,7 @@ def memory(case, res: int, steps) -> dict:
     from ibmdem_jax.fit.resolved import set_leaves
     from ibmdem_jax.scenes.settling import observe
 
-    p = case.registry.get("rebound").resolve(**_case_params(case, res))
+    p = case.case_params("axisymmetric", res)
     sim = make_simulation(case.registry.get("rebound").build(p))
     x0 = jnp.asarray(case.X0)
     out = {}

@@ -35,10 +35,13 @@ X0 = np.array([0.97, 4e-4, 1e-4, 0.02])
 FD_REL = 1e-5
 
 
-def _case(geom: str, resolution: int, adjoint=None):
+def case_params(geom: str, resolution: int, **extra) -> dict:
+    """The resolved rebound parameters of the module doc (also used by
+    ``benchmarks/gradient.py``)."""
     box = (3 * D, 5 * D) if geom == "2d" else (3 * D, 3 * D, 5 * D)
-    extra = {"geometry": "axisymmetric"} if geom == "axisymmetric" else {}
-    p = registry.get("rebound").resolve(
+    if geom == "axisymmetric":
+        extra = dict(extra, geometry="axisymmetric")
+    return registry.get("rebound").resolve(
         diameter=D,
         rho_p=7800.0,
         rho_f=935.0,
@@ -52,6 +55,10 @@ def _case(geom: str, resolution: int, adjoint=None):
         t_end=0.025,
         **extra,
     )
+
+
+def _case(geom: str, resolution: int, adjoint=None):
+    p = case_params(geom, resolution)
     forward, sim = rebound_forward(p, adjoint=adjoint)
     t_start = sim.n_pre * sim.dt
     ref = forward({})
@@ -126,22 +133,7 @@ def test_gradients_wrt_the_other_leaves_and_the_initial_state():
     one smooth piece (round-off eps/h ~ 1e-10)."""
     import equinox as eqx
 
-    box = (3 * D, 3 * D, 5 * D)
-    p = registry.get("rebound").resolve(
-        diameter=D,
-        rho_p=7800.0,
-        rho_f=935.0,
-        mu=0.02,
-        box=box,
-        lateral="wall",
-        release_height=D / 2 + 1.5 * D,
-        release_velocity=0.585,
-        approach_length=0.5 * D,
-        resolution=6,
-        t_end=0.025,
-        lub_separation=0.5,
-        geometry="axisymmetric",
-    )
+    p = case_params("axisymmetric", 6, lub_separation=0.5)
     forward, sim = rebound_forward(p)
     t_start = sim.n_pre * sim.dt
     names = ("lub_cutoff", "lub_separation", "rho_p")
