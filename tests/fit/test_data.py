@@ -3,14 +3,15 @@
 import numpy as np
 import pytest
 
+from ibmdem_jax.data import data_file
 from ibmdem_jax.fit.data import load_fit_data
 from ibmdem_jax.io.hdf5 import write_run
 from ibmdem_jax.scenes import registry
 
 
-def test_gondret_files_are_trajectories(shared_data):
-    d27 = load_fit_data(shared_data / "gondret2002" / "gondret27_expy.dat")
-    d152 = load_fit_data(shared_data / "gondret2002" / "gondret152_expy.dat")
+def test_gondret_files_are_trajectories():
+    d27 = load_fit_data(str(data_file("gondret2002", "gondret27_expy.dat")))
+    d152 = load_fit_data(str(data_file("gondret2002", "gondret152_expy.dat")))
     assert (d27.kind, d27.source, d27.params, len(d27)) == ("trajectory", "text", None, 21)
     assert (d152.kind, len(d152)) == ("trajectory", 98)
     # first and last rows of the digitised St = 27 file

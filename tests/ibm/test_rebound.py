@@ -95,7 +95,7 @@ def test_lubrication_reduces_rebound_st27():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("st", [27, 152])
-def test_gondret_first_apex_within_25_percent(shared_data, st):
+def test_gondret_first_apex_within_25_percent(st):
     """Acceptance: first rebound apex within 25 % of Gondret et al. 2002 with the
     paper's contact parameters (e_max 0.97, t_c 1e-4 s, mu_c 0.25, eta/R 4e-4,
     cut-off R/2) at the paper's resolution D/dx = 20, on the axisymmetric tier
