@@ -73,16 +73,12 @@ def _objective(case, res, adjoint):
     p = case.case_params("axisymmetric", res)
     forward, sim = rebound_forward(p, adjoint=adjoint)
     t0 = sim.n_pre * sim.dt
-    ref = forward({})
-    keep = slice(sim.n_pre + 2, -8, 4)
-    t_ref = np.asarray(ref["t"])[keep] + 0.37 * sim.dt
-    g_ref = 1.02 * np.interp(t_ref, np.asarray(ref["t"]), np.asarray(ref["gap"]))
-    tc_ref = float(rebound_observables(ref["t"], ref["gap"], t_start=t0)["t_contact"])
+    t_ref, g_ref = case.misfit_reference(forward, sim)
 
     def loss(x):
         s = forward(dict(zip(NAMES, x)))
         tc = rebound_observables(s["t"], s["gap"], t_start=t0)["t_contact"]
-        r = trajectory_misfit(s["t"], s["gap"], tc, t_ref - tc_ref, g_ref, scale=case.D)
+        r = trajectory_misfit(s["t"], s["gap"], tc, t_ref, g_ref, scale=case.D)
         return 0.5 * jnp.sum(r**2)
 
     return loss

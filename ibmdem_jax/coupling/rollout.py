@@ -11,18 +11,24 @@ rho_p, e_max, t_c, eta/R, lub_cutoff, lub_separation, ...) and of the
 initial state may be differentiated; the grid, dt, the substep count (set
 from the starting t_c) and the step counts are static.
 
-:func:`~.assemble.run_simulation` runs the same phases through the guarded
-driver (chunks, progress, recovery), for running rather than
-differentiating.
+:func:`run_simulation` runs the same phases through the guarded driver
+(chunks, progress, recovery), for running rather than differentiating.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from ..core.adjoint import Adjoint, RecursiveCheckpointAdjoint
+
+if TYPE_CHECKING:
+    from .assemble import Simulation
 
 
 def prescribed_state(state):
@@ -70,3 +76,74 @@ def make_trajectory(sim, observe, adjoint: Adjoint | None = None):
         return state, series
 
     return trajectory
+
+
+def run_simulation(
+    sim: Simulation,
+    observe=None,
+    *,
+    progress: bool = True,
+    desc: str = "run",
+    params=None,
+    state=None,
+    batched: bool | Callable = False,
+    every: int = 1,
+    events: list | None = None,
+):
+    """Run ``sim`` (its ``n_pre`` prescribed steps, then the free steps) with the
+    guarded driver (:func:`~ibmdem_jax.core.driver.rollout`): non-finite states
+    stop the run, a pair-list overflow grows the list and re-runs the step.
+
+    ``params``/``state`` override the record's (a batch passes stacked ones,
+    ``batched=True`` vmaps the steps over their leading axis; a callable
+    ``batched(step) -> step`` builds the batched steps instead, e.g.
+    :func:`~ibmdem_jax.core.sharding.batch_map`, a vmap run per device). ``every``:
+    observe after every ``every`` steps (the free phase's step count must be
+    a multiple; a guarded unit is then ``every`` steps). ``events`` collects
+    the driver's recoveries (step, message). Returns ``(state, series)`` with
+    the two phases' series concatenated.
+    """
+    from ..core.driver import rollout
+
+    params = sim.params if params is None else params
+    state = sim.state if state is None else state
+    step, pre = sim.step, sim.pre_step
+    if batched:
+        vec = jax.vmap if batched is True else batched
+        step, pre = vec(step), (vec(pre) if pre is not None else None)
+    n_free = sim.n_steps - sim.n_pre
+    every = int(every)
+    if every < 1 or n_free % every:
+        raise ValueError(f"every = {every} must be >= 1 and divide the {n_free} free steps")
+    if every > 1:
+        one = step
+
+        def step(s, prm):
+            return jax.lax.fori_loop(0, every, lambda i, q: one(q, prm), s)
+
+    series = []
+    if sim.n_pre > 0:
+        ps, s1 = rollout(
+            lambda s: pre(s, params),
+            prescribed_state(state),
+            sim.n_pre,
+            observe=observe,
+            progress=progress,
+            desc=desc + " (approach)",
+        )
+        series.append(s1)
+        state = release(state, ps)
+    state, s2 = rollout(
+        lambda s: step(s, params),
+        state,
+        n_free // every,
+        observe=observe,
+        progress=progress,
+        desc=desc,
+        status=None if batched else sim.status,
+        recover=None if batched else sim.recover,
+        events=events,
+    )
+    series.append(s2)
+    out = {k: np.concatenate([np.asarray(s[k]) for s in series if s], 0) for k in s2}
+    return state, out

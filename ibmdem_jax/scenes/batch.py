@@ -31,7 +31,8 @@ import jax
 import jax.numpy as jnp
 
 from ..core.sharding import batch_map, batch_mesh, replicated, shard_batch, unpad
-from ..coupling.assemble import make_simulation, natural_dt, run_simulation
+from ..coupling.assemble import make_simulation, natural_dt
+from ..coupling.rollout import run_simulation
 from . import registry
 
 

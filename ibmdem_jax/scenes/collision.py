@@ -29,7 +29,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..coupling.assemble import make_simulation, run_simulation
+from ..coupling.assemble import make_simulation
+from ..coupling.rollout import run_simulation
 from ..scene import Contact, Effects, Numerics, Particles, Scene, TimeControl, Wall
 from .registry import DTYPE, Param, RunResult, SceneSpec, register
 

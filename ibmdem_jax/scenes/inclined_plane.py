@@ -66,7 +66,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..correlations import G, half_poiseuille
-from ..coupling.assemble import make_simulation, natural_dt, run_simulation
+from ..coupling.assemble import make_simulation, natural_dt
+from ..coupling.rollout import run_simulation
 from ..dem.space import displacement
 from ..scene import (
     Domain,

@@ -10,7 +10,7 @@ constant velocity over that distance (prescribed motion, so that the wake
 develops) and then released to the coupled IBM/DEM dynamics
 (:mod:`ibmdem_jax.coupling`; gravity and buoyancy as derived there).
 
-``geometry = 'axisymmetric'`` solves the same scene in (r, z) (issue 5): the
+``geometry = 'axisymmetric'`` solves the same scene in (r, z): the
 duct ``Lx x Ly`` becomes the no-slip cylinder of equal cross-section area,
 ``R_out = sqrt(Lx Ly / pi)`` (its first-order wall correction, 2.104 d/D_cyl
 = 1.865 d/L, is within 2 % of the square duct's 1.903 d/L); the sphere sits on
@@ -20,7 +20,7 @@ lateral faces or a 2-entry box; :class:`~ibmdem_jax.scene.Scene` refuses
 more than one sphere, off-axis positions or velocities, spin and oblique
 gravity or walls.
 
-Coupling defaults (validated against Gondret et al. 2002, issue 4;
+Coupling defaults (validated against Gondret et al. 2002;
 ``benchmarks/accuracy.py``): ``inertia='explicit'`` (the internal-fluid
 momentum measured on the grid), ``added_mass=0.5`` (the isolated sphere's
 C_M carried through collisions) and ``lub_separation=0`` (eq. (6) acts on the
@@ -54,7 +54,8 @@ import numpy as np
 
 from ..core.validate import check_range
 from ..correlations import G, schiller_naumann_velocity
-from ..coupling.assemble import make_simulation, run_simulation
+from ..coupling.assemble import make_simulation
+from ..coupling.rollout import run_simulation
 from ..scene import Domain, Effects, Fluid, Gravity, Particles, Scene, TimeControl, Wall
 from .common import contact_part, numerics_part
 from .registry import RunResult, SceneSpec, register

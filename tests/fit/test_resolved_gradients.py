@@ -57,24 +57,32 @@ def case_params(geom: str, resolution: int, **extra) -> dict:
     )
 
 
-def _case(geom: str, resolution: int, adjoint=None):
-    p = case_params(geom, resolution)
-    forward, sim = rebound_forward(p, adjoint=adjoint)
+def misfit_reference(forward, sim):
+    """``(t_ref, g_ref)``: a reference 2 % off the model, its times relative to
+    its contact, inside the simulated span (from the release) and sampled
+    between the model's time levels (linear interpolation has a kink at each
+    level, where the one-sided AD slope and the central FD differ). Also used
+    by ``benchmarks/gradient.py``."""
     t_start = sim.n_pre * sim.dt
     ref = forward({})
-    # a reference 2 % off the model, inside the simulated span (from the release),
-    # sampled between the model's time levels: linear interpolation has a kink
-    # at each level, where the one-sided AD slope and the central FD differ
     keep = slice(sim.n_pre + 2, -8, 4)
     t_ref = np.asarray(ref["t"])[keep] + 0.37 * sim.dt
     g_ref = 1.02 * np.interp(t_ref, np.asarray(ref["t"]), np.asarray(ref["gap"]))
     tc_ref = float(rebound_observables(ref["t"], ref["gap"], t_start=t_start)["t_contact"])
+    return t_ref - tc_ref, g_ref
+
+
+def _case(geom: str, resolution: int, adjoint=None):
+    p = case_params(geom, resolution)
+    forward, sim = rebound_forward(p, adjoint=adjoint)
+    t_start = sim.n_pre * sim.dt
+    t_ref, g_ref = misfit_reference(forward, sim)
 
     def outputs(x):
         s = forward(dict(zip(NAMES, x)))
         o = rebound_observables(s["t"], s["gap"], t_start=t_start)
         top = apex(s["t"], s["gap"], o["t_contact"])
-        r = trajectory_misfit(s["t"], s["gap"], o["t_contact"], t_ref - tc_ref, g_ref, scale=D)
+        r = trajectory_misfit(s["t"], s["gap"], o["t_contact"], t_ref, g_ref, scale=D)
         return jnp.stack([o["restitution"], top / D, 0.5 * jnp.sum(r**2)])
 
     return outputs, sim

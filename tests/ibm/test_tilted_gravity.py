@@ -31,8 +31,9 @@ import math
 
 import numpy as np
 
-from ibmdem_jax.coupling.assemble import make_simulation, run_simulation
+from ibmdem_jax.coupling.assemble import make_simulation
 from ibmdem_jax.coupling.models import MeasuredInternal
+from ibmdem_jax.coupling.rollout import run_simulation
 from ibmdem_jax.scene import (
     Contact,
     Domain,

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from ibmdem_jax.correlations import half_poiseuille
-from ibmdem_jax.coupling.assemble import make_simulation, run_simulation
+from ibmdem_jax.coupling.assemble import make_simulation
+from ibmdem_jax.coupling.rollout import run_simulation
 from ibmdem_jax.dem.pairs import reallocate
 from ibmdem_jax.scenes import registry
 from ibmdem_jax.scenes.inclined_plane import make_observe, record_dt
