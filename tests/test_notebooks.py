@@ -6,7 +6,6 @@ as a user would run it. Executed with nbclient in a fresh ``python3``
 kernel; a cell that raises fails the test.
 """
 
-import os
 import pathlib
 
 import pytest
@@ -42,4 +41,3 @@ def test_notebook_executes(name, tmp_path, monkeypatch):
         if "image/png" in o.get("data", {})
     ]
     assert len(images) >= 3  # restitution curve, fitted trajectories, loss history
-    assert os.environ["IBMDEM_NOTEBOOK_SMALL"] == "1"

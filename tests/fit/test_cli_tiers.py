@@ -6,7 +6,6 @@ import json
 
 from ibmdem_jax.cli import main
 from ibmdem_jax.data import GONDRET_CASES, data_file
-from ibmdem_jax.scenes import registry
 
 
 def test_run_rebound_on_the_ode_tier(tmp_path):
@@ -20,9 +19,9 @@ def test_run_rebound_on_the_ode_tier(tmp_path):
     # the St = 27 case: rebound speed and apex near the measured 0.22 m/s and 1.97 mm
     assert 0.2 < m["restitution"] < 0.8 and 1e-3 < m["apex_gap"] < 4e-3
     assert len(s["series"]["gap"]) == len(s["series"]["t"]) > 100
-    # the same metric keys as the resolved tier's (tier and substeps aside)
-    spec = registry.get("rebound")
-    assert "tier" in [p.name for p in spec.params]
+    # the scalar series of the resolved run's observe, with the substep extrema
+    assert {"t", "gap", "vz_min", "vz_max"} <= set(s["series"])
+    assert all(lo <= hi for lo, hi in zip(s["series"]["vz_min"], s["series"]["vz_max"]))
 
 
 def test_fit_gondret_trajectory_on_the_ode_tier(tmp_path):
