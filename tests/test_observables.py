@@ -20,9 +20,10 @@ from ibmdem_jax.observables import apex, contact_frame, rebound_observables, tra
 G = 9.81
 
 
-def bounce(v_in, e, tc=0.05, dt=2e-4, phase=0.3, t_end=0.12):
+def bounce(v_in, e, tc=0.05, dt=2e-4, phase=0.3, t_end=0.3):
     """Gap of a sphere falling at v_in (decelerating at g/4, like drag), hitting
-    the wall at tc and leaving it at e v_in under g, sampled every dt."""
+    the wall at tc and leaving it at e v_in under g, sampled every dt; t_end
+    holds the apex and the landing (at most 0.05 + 2 x 0.95 / g = 0.24 s)."""
     t = (np.arange(int(t_end / dt)) + phase) * dt
     s = t - tc
     before = -v_in * s + 0.125 * G * s**2  # gap > 0 for s < 0, speed v_in at contact
