@@ -3,6 +3,7 @@
     ibmdem scenes
     ibmdem run SCENE [--set KEY=VALUE ...] [--out FILE.h5] [--summary FILE.json] [--quiet]
     ibmdem fit rebound --data FILE --params eta,e_max [--tier ode] --summary FIT.json
+    ibmdem plot FILE.h5 [--out DIR]
 
 ``--out FILE.h5`` also writes the scene's figures as ``FILE_<name>.png``;
 the summary lists the ``effects`` the run composed. ``ibmdem fit`` fits
@@ -24,6 +25,7 @@ from importlib import metadata
 from .core.results import SimulationError
 from .fit.cli import add_parser as add_fit_parser
 from .io.summary import summary_dict, write_summary
+from .plots.cli import add_plot_parser
 from .scenes import registry
 
 
@@ -137,6 +139,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--quiet", action="store_true", help="no progress bar or printout")
     p.set_defaults(func=cmd_run)
     add_fit_parser(sub)
+    add_plot_parser(sub)
     args = parser.parse_args(argv)
     return args.func(args)
 

@@ -33,8 +33,6 @@ from ..data import (
     E_DRY,
     GONDRET_CASES,
     RHO_STEEL,
-    legendre_trend,
-    measured_rebound,
 )
 from ..io.summary import write_outputs
 from ..scenes import registry
@@ -130,7 +128,7 @@ def batched_sweep(
     wall = time.perf_counter() - t0
     rows = []
     for st, m, s, p in zip(sweep_stokes(n), metrics, series, sets):
-        rows.append({"target_st": float(st), **{k: m[k] for k in KEYS}})
+        rows.append({"target_st": float(st), **{k: m.get(k) for k in KEYS}})
         if out is not None:
             tag = f"sweep_{'lub' if lubrication else 'nolub'}_st{st:.0f}_res{resolution}"
             res = RunResult(metrics=m, steps=info["n_steps"], series=s, attrs={"dt": info["dt"]})
@@ -143,50 +141,22 @@ def _num(x):
     return float("nan") if x is None else float(x)
 
 
-def plot(cases, sweeps, path, geometry="axisymmetric"):
-    """Write the figure to ``path`` (off-screen, whatever the caller's backend).
+def plot(cases, sweeps, path, geometry="axisymmetric", resolution=None):
+    """Write the figure to ``path`` with
+    :func:`ibmdem_jax.plots.restitution_figure`: e/e_dry against Gondret's
+    St = rho_p v D / (9 mu), the simulated and the measured restitution both
+    read off the trajectory (:func:`ibmdem_jax.observables.measure`), the
+    Legendre et al. (2006) trend drawn as a line; the sweeps as lines, the
+    single cases as markers. Points with no rebound read are counted in the
+    caption, not dropped silently."""
+    from ..plots.restitution import SWEEP_LABELS, Group, restitution_figure
 
-    e/e_dry against Gondret's St = rho_p v D / (9 mu): the simulated and the
-    measured restitution both read off the trajectory
-    (:func:`ibmdem_jax.observables.measure`), the Legendre et al. (2006)
-    trend drawn as a line; the legend sits beside the axes, off the data."""
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(8.2, 4.2))
-    ax = fig.subplots()
-    st = np.logspace(0, 4, 200)
-    ax.semilogx(st, legendre_trend(st), "k-", lw=1, label="trend exp(-35/St), Legendre et al. 2006")
-    for i, s in enumerate(sorted(c for c, v in GONDRET_CASES.items() if v["file"])):
-        m = measured_rebound(s)
-        lab = "measured, Gondret et al. 2002" if i == 0 else None
-        ax.semilogx([s], [m["restitution"] / E_DRY], "ks", ms=7, mfc="none", label=lab)
-    styles = {True: ("r.-", "with lubrication (6)"), False: ("g.--", "without lubrication")}
-    for lub, rows in sweeps.items():
-        fmt, lab = styles[lub]
-        rows = [r for r in rows if r["stokes_dry"] > 0]  # an impact speed was read
-        ax.semilogx(
-            [r["stokes_dry"] for r in rows],
-            [_num(r["restitution"]) / E_DRY for r in rows],
-            fmt,
-            label=f"simulated sweep, {lab}",
-        )
-    ax.semilogx(
-        [r["stokes_dry"] for r in cases],
-        [_num(r["restitution"]) / E_DRY for r in cases],
-        "r^",
-        ms=7,
-        label="simulated Gondret cases, with lubrication",
-    )
-    ax.set_xlabel(r"St = $\rho_p v_{in} D / (9 \mu)$ (Gondret's, dry density)")
-    ax.set_ylabel(r"$e / e_{dry}$, $e = v_{out} / v_{in}$ read off the trajectory")
-    ax.set_ylim(-0.05, 1.05)
-    ax.set_xlim(1, 1e4)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False)
-    ax.set_title(
-        f"Steel sphere on a wall ({geometry}, D/dx = {cases[0]['resolution']})", fontsize=9
-    )
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    groups = [Group(SWEEP_LABELS[lub], rows) for lub, rows in sweeps.items()]
+    if cases:
+        groups.append(Group("simulated Gondret cases, with lubrication", cases, "markers"))
+        resolution = cases[0]["resolution"] if resolution is None else resolution
+    caption = f"Steel sphere on a wall ({geometry}, D/dx = {resolution}): restitution against St"
+    return restitution_figure(groups, path, caption=caption)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -204,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
     for st in (int(s) for s in args.stokes.split(",") if s):
         m, wall = run_case(st, args.resolution, out, geometry=args.geometry)
         cases.append({"case": st, "resolution": args.resolution, "wall_s": wall})
-        cases[-1].update({k: m[k] for k in KEYS if k in m})
+        cases[-1].update({k: m.get(k) for k in KEYS})
         print(
             f"case St={st:4d}: St_sim={m['stokes_dry']:7.1f}  "
             f"e/e_dry={_num(m['restitution']) / E_DRY:.3f}  "
@@ -236,8 +206,8 @@ def main(argv: list[str] | None = None) -> int:
         "wall_s": time.perf_counter() - t_all,
     }
     (out / "sweep.json").write_text(json.dumps(summary, indent=2, default=str))
-    if cases:
-        plot(cases, sweeps, out / "restitution_vs_stokes.png", args.geometry)
+    if cases or sweeps:
+        plot(cases, sweeps, out / "restitution_vs_stokes.png", args.geometry, args.resolution)
     print(f"wrote {out}/ in {summary['wall_s']:.0f}s")
     return 0
 
