@@ -12,6 +12,8 @@ z) / (2 nu) (dashed).
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from ..correlations import half_poiseuille
@@ -34,7 +36,8 @@ def profiles_figure(series: dict, p: dict, path):
     if fluid:
         uf = np.nanmean(np.asarray(series["fluid_velocity"][i0:]), 0)
     if grains:
-        with np.errstate(all="ignore"):
+        with warnings.catch_warnings():  # planes no grain cuts are NaN
+            warnings.simplefilter("ignore", RuntimeWarning)
             us = np.nanmean(np.asarray(series["grain_velocity"][i0:]), 0)
     ax = axes[0]
     if uf is not None:

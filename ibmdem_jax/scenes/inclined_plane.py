@@ -65,7 +65,7 @@ import math
 import jax.numpy as jnp
 import numpy as np
 
-from ..correlations import G, half_poiseuille
+from ..correlations import G
 from ..coupling.assemble import make_simulation, natural_dt
 from ..coupling.rollout import run_simulation
 from ..dem.space import displacement
@@ -351,46 +351,10 @@ def metrics(series: dict, p: dict, sim, events=()) -> dict:
 
 
 def profiles_figure(series: dict, p: dict, path) -> None:
-    """The paper's figure 3b: time-averaged velocity profiles along the bed normal."""
-    from matplotlib.figure import Figure  # off-screen, whatever the caller's backend
+    """The paper's figure 3b (:func:`ibmdem_jax.plots.profiles_figure`)."""
+    from ..plots.profiles import profiles_figure as draw
 
-    i0 = _window(series, p["average_fraction"])
-    H = _lengths(p)[0][2]
-    D = p["diameter"]
-    fig = Figure(figsize=(8.4, 4.2))
-    axes = fig.subplots(1, 2 if p["fluid"] else 1, squeeze=False)
-    axes = axes[0]
-    nz = np.asarray(series["fluid_velocity" if p["fluid"] else "grain_velocity"]).shape[1]
-    z = (np.arange(nz) + 0.5) * H / nz
-    uf = us = None
-    if p["fluid"]:
-        uf = np.nanmean(np.asarray(series["fluid_velocity"][i0:]), 0)
-    if p["grains"]:
-        with np.errstate(all="ignore"):
-            us = np.nanmean(np.asarray(series["grain_velocity"][i0:]), 0)
-    ax = axes[0]
-    if uf is not None:
-        ax.plot(uf, z / D, "b-", label="fluid")
-    if us is not None:
-        ax.plot(us, z / D, "ko", ms=3, mfc="none", label="grains")
-    ax.set_xlabel(r"mean velocity along the slope $u_x$ [m/s]")
-    ax.set_ylabel(r"height above the bottom wall $z / D$")
-    t0, t1 = float(series["t"][i0]), float(series["t"][-1])
-    ax.set_title(f"(a) {p['slope']:g} deg, mean over t = {t0:.2f}-{t1:.2f} s", fontsize=9)
-    ax.legend(loc="upper left", frameon=False, fontsize=8)
-    if p["fluid"]:
-        ax = axes[1]
-        zz = np.linspace(0.5 * H / nz, H, 200)
-        u0 = half_poiseuille(zz, H, _gravity(p)[0], p["mu"] / p["rho_f"])
-        ax.semilogx(u0, zz / D, "r--", label="no grains (half-Poiseuille)")
-        if uf is not None:
-            ok = uf > 0
-            ax.semilogx(uf[ok], z[ok] / D, "b-", label="fluid, with grains")
-        ax.set_xlabel(r"$u_x$ [m/s] (log scale)")
-        ax.set_title("(b) with and without grains", fontsize=9)
-        ax.legend(loc="upper left", frameon=False, fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
+    draw(series, p, path)
 
 
 def simulate(scene: Scene, p: dict, progress: bool = True):
