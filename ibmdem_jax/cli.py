@@ -2,10 +2,16 @@
 
     ibmdem scenes
     ibmdem run SCENE [--set KEY=VALUE ...] [--out FILE.h5] [--summary FILE.json] [--quiet]
+               [--snapshot-every N] [--checkpoint-every N]
+    ibmdem resume FILE.h5 [--summary FILE.json] [--quiet]
     ibmdem fit rebound --data FILE --params eta,e_max [--tier ode] --summary FIT.json
 
 ``--out FILE.h5`` also writes the scene's figures as ``FILE_<name>.png``;
-the summary lists the ``effects`` the run composed. ``ibmdem fit`` fits
+the summary lists the ``effects`` the run composed. ``--snapshot-every N``
+stores field snapshots every N steps in FILE.h5 (with the XDMF sidecar
+FILE.xmf for ParaView); ``--checkpoint-every N`` rewrites FILE.h5 atomically
+every N steps, and ``ibmdem resume FILE.h5`` continues a run killed at any
+moment from its last checkpoint (docs/output.md). ``ibmdem fit`` fits
 contact parameters to data (:mod:`ibmdem_jax.fit.cli`).
 
 Exit codes: 0 success, 2 bad usage or bad parameter (message on stderr),
@@ -83,7 +89,8 @@ def cmd_run(args) -> int:
         return 2
     try:
         overrides = _parse_sets(args.set or [])
-        spec, params, result, wall = run_scene(args.scene, overrides, progress=not args.quiet)
+        with _recording(args, spec, overrides) as rec:
+            spec, params, result, wall = run_scene(args.scene, overrides, progress=not args.quiet)
     except registry.UnknownParameter as err:
         valid = ", ".join(p.name for p in spec.params)
         print(
@@ -98,6 +105,46 @@ def cmd_run(args) -> int:
     except SimulationError as err:
         print(f"error: run stopped: {err}", file=sys.stderr)
         return 3
+    return _report(args, spec, params, result, wall, rec)
+
+
+def _recording(args, spec, overrides):
+    """The recording of ``--snapshot-every``/``--checkpoint-every`` (:mod:`.io.recording`)."""
+    from .io.recording import recording
+
+    if args.checkpoint_every and not args.out:
+        raise ValueError(f"--checkpoint-every {args.checkpoint_every} needs --out FILE.h5")
+    return recording(
+        snapshot_every=args.snapshot_every,
+        checkpoint_path=args.out,
+        checkpoint_every=args.checkpoint_every,
+        scene=spec.name,
+        params=spec.resolve(overrides),
+        versions=versions(),
+        effects=spec.effect_names(spec.resolve(overrides)) if args.checkpoint_every else (),
+    )
+
+
+def cmd_resume(args) -> int:
+    from .io.resume import resume_run
+
+    try:
+        spec, params, result, wall, rec = resume_run(
+            args.file, progress=not args.quiet, versions=versions()
+        )
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    except SimulationError as err:
+        print(f"error: run stopped: {err}", file=sys.stderr)
+        return 3
+    args.out = args.file
+    return _report(args, spec, params, result, wall, rec)
+
+
+def _report(args, spec, params, result, wall, rec) -> int:
+    """Print the metrics, write the summary and the run file (with the recorder's
+    snapshots and final state) and the figures."""
     vers = versions()
     summary = summary_dict(
         spec.name,
@@ -115,9 +162,9 @@ def cmd_run(args) -> int:
     if args.summary:
         write_summary(args.summary, summary)
     if args.out:
-        from .io.hdf5 import write_run
+        from .io.resume import finish_file
 
-        write_run(args.out, spec.name, params, result, vers)
+        finish_file(args.out, spec, params, result, rec, vers)
         out = pathlib.Path(args.out)
         for name, draw in result.figures.items():
             draw(out.with_name(f"{out.stem}_{name}.png"))
@@ -135,7 +182,22 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", metavar="FILE.h5", help="write an HDF5 run file")
     p.add_argument("--summary", metavar="FILE.json", help="write a JSON summary")
     p.add_argument("--quiet", action="store_true", help="no progress bar or printout")
+    p.add_argument(
+        "--snapshot-every", type=int, default=0, metavar="N", help="field snapshots every N steps"
+    )
+    p.add_argument(
+        "--checkpoint-every",
+        type=int,
+        default=0,
+        metavar="N",
+        help="rewrite --out atomically every N steps (resume with `ibmdem resume FILE.h5`)",
+    )
     p.set_defaults(func=cmd_run)
+    p = sub.add_parser("resume", help="continue a checkpointed run file")
+    p.add_argument("file", metavar="FILE.h5")
+    p.add_argument("--summary", metavar="FILE.json", help="write a JSON summary")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or printout")
+    p.set_defaults(func=cmd_resume)
     add_fit_parser(sub)
     args = parser.parse_args(argv)
     return args.func(args)

@@ -16,6 +16,14 @@ keeping the last good state. On the host:
   step, the quantity (pytree path) and the index where it went wrong, and
   carries the last good state.
 
+A ``hook`` (e.g. :class:`ibmdem_jax.io.recording.PhaseHook`) sees the state
+at fixed step counts: chunks end where ``hook.offset + done`` is a multiple
+of ``hook.every`` (the same compiled chunk, run with a smaller
+``n_active``), and ``hook(done, state, pieces)`` is called after every chunk
+(``pieces``: the observations so far, one dict per chunk). ``start`` resumes
+a rollout after ``start`` of its ``n_steps`` steps: the chunk length is that
+of the whole rollout, so a resumed run executes the same chunk program.
+
 For differentiation use the pure functions directly (``lax.scan`` over
 ``step_fn``); this driver is for running, recording and writing output.
 """
@@ -113,6 +121,8 @@ def rollout(
     recover: Callable | None = None,
     max_recoveries: int = 16,
     events: list | None = None,
+    hook=None,
+    start: int = 0,
 ):
     """Advance ``state`` by ``n_steps`` applications of ``step_fn``.
 
@@ -121,6 +131,8 @@ def rollout(
     ``status``/``recover``: see the module doc (``recover(good, bad, result)``
     returns the state to go on from, or None if it cannot handle ``result``);
     each recovery appends ``(step, message)`` to ``events`` when given.
+    ``hook``/``start``: see the module doc; the series then holds the steps
+    after ``start`` only, ``(n_steps - start, ...)``.
     Raises :class:`SimulationError` on a non-finite state, keeping the last
     good state in the exception, and on a code nothing recovers.
     """
@@ -128,23 +140,31 @@ def rollout(
     if chunk is None:
         chunk = max(1, min(n_steps, max(50, math.ceil(n_steps / 40))))
     run = make_chunk(step_fn, observe, chunk, check_finite, status)
+    done = int(start)
+    if not 0 <= done <= n_steps:
+        raise ValueError(f"start = {done} must lie in [0, {n_steps}] (the rollout's steps)")
     bar = None
     if progress:
         from tqdm.auto import tqdm
 
-        bar = tqdm(total=n_steps, desc=desc, unit="step", leave=False)
+        bar = tqdm(total=n_steps, initial=done, desc=desc, unit="step", leave=False)
     pieces: list[dict] = []
-    done = 0
+    every = int(getattr(hook, "every", 0) or 0)
+    offset = int(getattr(hook, "offset", 0) or 0)
     recoveries = 0
     try:
         while done < n_steps:
             want = min(chunk, n_steps - done)
+            if every > 0:
+                want = min(want, every - (offset + done) % every)
             state, n_done, result, obs = run(state, jnp.int32(want))
             n_done = int(n_done)
             pieces.append(jax.tree_util.tree_map(lambda x, n=n_done: np.asarray(x)[:n], obs))
             done += n_done
             if bar is not None:
                 bar.update(n_done)
+            if hook is not None:
+                hook(done, state, pieces)
             if n_done == want:
                 continue
             bad = jax.jit(step_fn)(state)

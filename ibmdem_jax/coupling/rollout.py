@@ -121,6 +121,26 @@ def run_simulation(
         def step(s, prm):
             return jax.lax.fori_loop(0, every, lambda i, q: one(q, prm), s)
 
+    rec = None
+    if not batched:
+        from ..io.recording import current
+
+        rec = current()
+    if rec is not None:
+        return _recorded(
+            rec,
+            sim,
+            observe,
+            params,
+            state,
+            step,
+            pre,
+            n_free // every,
+            every,
+            progress=progress,
+            desc=desc,
+            events=events,
+        )
     series = []
     if sim.n_pre > 0:
         ps, s1 = rollout(
@@ -146,4 +166,58 @@ def run_simulation(
     )
     series.append(s2)
     out = {k: np.concatenate([np.asarray(s[k]) for s in series if s], 0) for k in s2}
+    return state, out
+
+
+def _recorded(
+    rec, sim, observe, params, state, step, pre, n_free, every, *, progress, desc, events
+):
+    """:func:`run_simulation` under an :class:`~ibmdem_jax.io.recording.Recorder`:
+    the same rollouts, phase by phase, with its snapshot/checkpoint hook (and
+    resumed from its checkpoint when it holds one)."""
+    from ..core.driver import rollout
+
+    grid = sim.grid if sim.kind != "dem" else None
+    r_max = None
+    if sim.kind == "coupled":
+        r_max = float(np.max(np.asarray(sim.state.dem.particles.radius)))
+    kw = dict(grid=grid, radius_max=r_max)
+    parts = []
+    if sim.n_pre > 0:
+        ph = rec.begin("approach", sim.n_pre, prescribed_state(state), **kw)
+        s1 = {}
+        if not ph.skip:
+            ps, s1 = rollout(
+                lambda s: pre(s, params),
+                ph.state,
+                sim.n_pre,
+                observe=observe,
+                progress=progress,
+                desc=desc + " (approach)",
+                hook=ph.hook,
+                start=ph.start,
+            )
+            state = release(state, ps)
+        parts.append(rec.finish(ph, s1))
+    ev = [] if events is None else events
+    ph = rec.begin("free", n_free, state, steps_per_unit=every, events=ev, **kw)
+    s2 = {}
+    if not ph.skip:
+        state, s2 = rollout(
+            lambda s: step(s, params),
+            ph.state,
+            n_free,
+            observe=observe,
+            progress=progress,
+            desc=desc,
+            status=sim.status,
+            recover=sim.recover,
+            events=ph.events,
+            hook=ph.hook,
+            start=ph.start,
+        )
+    else:
+        state = None
+    parts.append(rec.finish(ph, s2, state))
+    out = {k: np.concatenate([np.asarray(s[k]) for s in parts if s], 0) for k in parts[-1]}
     return state, out

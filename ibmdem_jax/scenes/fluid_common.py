@@ -83,11 +83,26 @@ def run_fluid(grid, n_steps, init_fn, step_fn, prm, u0, *, progress: bool, desc:
         div = jnp.max(jnp.abs(divergence(s.u, grid))) * min(grid.spacing)
         return {"t": s.t, "kinetic_energy": ke, "max_div": div / jnp.maximum(umax, 1e-300)}
 
+    from ..io.recording import current
+
     state = init_fn(u0)
+    rec = current()
+    if rec is None:
+        return rollout(
+            lambda s: step_fn(s, prm), state, n_steps, observe=observe, progress=progress, desc=desc
+        )
+    ph = rec.begin("run", n_steps, state, grid=grid)
     state, series = rollout(
-        lambda s: step_fn(s, prm), state, n_steps, observe=observe, progress=progress, desc=desc
+        lambda s: step_fn(s, prm),
+        ph.state,
+        n_steps,
+        observe=observe,
+        progress=progress,
+        desc=desc,
+        hook=ph.hook,
+        start=ph.start,
     )
-    return state, series
+    return state, rec.finish(ph, series, state)
 
 
 def staggered_fields(state, grid) -> tuple[dict, dict]:
