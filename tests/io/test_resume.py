@@ -3,6 +3,7 @@ killed before its first checkpoint, in the prescribed approach and in the free
 phase (after a resume), and ``ibmdem resume`` ends bit-identical to an
 uninterrupted run (rebound, axisymmetric, D/h = 6, 62 steps: 41 approach, 21 free)."""
 
+import json
 import os
 import signal
 import subprocess
@@ -12,6 +13,7 @@ import time
 import h5py
 import numpy as np
 
+from ibmdem_jax.cli import main
 from ibmdem_jax.io.hdf5 import read_run
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -39,8 +41,6 @@ def _progress(path):
     """``(complete, phase_index, phase_done)`` of a run file, None if unreadable yet."""
     try:
         with h5py.File(path, "r") as f:
-            import json
-
             ck = json.loads(f.attrs.get("checkpoint_json", "null"))
             if ck is None:
                 return (True, None, None)
@@ -64,16 +64,16 @@ def _kill_when(proc, path, cond, timeout=120.0):
     raise AssertionError(f"{path} never reached the kill moment")
 
 
-def test_kill9_then_resume_is_bit_identical(tmp_path):
+def test_kill9_then_resume_is_bit_identical(tmp_path, capsys):
     ref_path, path, early = tmp_path / "ref.h5", tmp_path / "run.h5", tmp_path / "early.h5"
     ref = _popen("run", "rebound", *ARGS, "--out", str(ref_path))
     # killed before its first checkpoint: resume says so, exit 2
     proc = _popen("run", "rebound", *ARGS, "--checkpoint-every", "1", "--out", str(early))
     st = _kill_when(proc, early, lambda s: True)
     assert st == (False, -1, 0)
-    res = subprocess.run(_cli("resume", str(early)), env=ENV, capture_output=True, text=True)
-    assert res.returncode == 2
-    assert "no checkpoint yet" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    assert main(["resume", str(early)]) == 2
+    err = capsys.readouterr().err
+    assert "no checkpoint yet" in err and len(err.strip().splitlines()) == 1
     # killed in the prescribed approach (phase 0) after a few checkpoints
     proc = _popen("run", "rebound", *ARGS, "--checkpoint-every", "1", "--out", str(path))
     st = _kill_when(proc, path, lambda s: s[1] == 0 and s[2] >= 3)
@@ -97,5 +97,7 @@ def test_kill9_then_resume_is_bit_identical(tmp_path):
     for sa, sb in zip(a["snapshots"], b["snapshots"]):
         for k in sa.fields:
             assert np.array_equal(sa.fields[k], sb.fields[k]), (sa.step, k)
-    res = subprocess.run(_cli("resume", str(path)), env=ENV, capture_output=True, text=True)
-    assert res.returncode == 2 and "finished run" in res.stderr
+    assert main(["resume", str(path)]) == 2
+    assert "finished run" in capsys.readouterr().err
+    assert main(["resume", str(ref_path.with_suffix(".xmf"))]) == 2  # not a run file
+    assert "not a readable HDF5 run file" in capsys.readouterr().err
