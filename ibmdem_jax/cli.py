@@ -1,49 +1,33 @@
 """The ``ibmdem`` command line.
 
-    ibmdem scenes
+    ibmdem scenes [--json]
     ibmdem run SCENE [--set KEY=VALUE ...] [--out FILE.h5] [--summary FILE.json] [--quiet]
     ibmdem fit rebound --data FILE --params eta,e_max [--tier ode] --summary FIT.json
     ibmdem plot FILE.h5 [--out DIR]
 
-``--out FILE.h5`` also writes the scene's figures as ``FILE_<name>.png``;
-the summary lists the ``effects`` the run composed. ``ibmdem fit`` fits
-contact parameters to data (:mod:`ibmdem_jax.fit.cli`).
+``ibmdem scenes`` and ``ibmdem run`` go through the Python API
+(:func:`ibmdem_jax.api.scenes`, :func:`ibmdem_jax.api.run`): the same listing,
+validation and results. ``--out FILE.h5`` also writes the scene's figures as
+``FILE_<name>.png``; the summary lists the ``effects`` the run composed.
+``ibmdem fit`` fits contact parameters to data (:mod:`ibmdem_jax.fit.cli`).
 
-Exit codes: 0 success, 2 bad usage or bad parameter (message on stderr),
-3 the run stopped on a non-finite state.
+Exit codes: 0 success, 2 bad usage or bad parameter (one ``error:`` line on
+stderr), 3 the run stopped on a non-finite state.
 """
 
 from __future__ import annotations
 
 import argparse
-import pathlib
-import platform
 import sys
-import time
-from importlib import metadata
 
+from .api.result import device as _device
+from .api.result import versions
 from .core.results import SimulationError
 from .fit.cli import add_parser as add_fit_parser
-from .io.summary import summary_dict, write_summary
+from .io.summary import write_summary
 from .plots.cli import add_plot_parser
-from .scenes import registry
 
-
-def versions() -> dict:
-    out = {"python": platform.python_version()}
-    for pkg in ("ibmdem_jax", "jax", "jaxlib", "equinox", "diffrax", "optax", "numpy", "h5py"):
-        try:
-            out[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            out[pkg] = None
-    return out
-
-
-def _device() -> str:
-    import jax
-
-    d = jax.devices()[0]
-    return f"{d.platform}:{getattr(d, 'device_kind', '')}"
+__all__ = ["_device", "main", "versions"]
 
 
 def _parse_sets(items: list[str]) -> dict:
@@ -57,70 +41,38 @@ def _parse_sets(items: list[str]) -> dict:
 
 
 def cmd_scenes(args) -> int:
-    for spec in registry.all_specs():
-        print(f"{spec.name}: {spec.doc}")
-        print(f"    effects: {', '.join(spec.effect_names(spec.resolve()))}")
-        for p in spec.params:
-            print(f"    {p.describe()}")
+    from .api import scenes
+
+    listing = scenes()
+    if args.json:
+        print(listing.to_json())
+        return 0
+    for info in listing:
+        print(info)
         print()
     return 0
 
 
-def run_scene(name: str, overrides: dict, *, progress: bool = True):
-    """Resolve, build and run a scene. Returns ``(spec, params, result, wall_s)``."""
-    spec = registry.get(name)
-    params = spec.resolve(overrides)
-    scene = spec.build(params)
-    t0 = time.perf_counter()
-    result = spec.run(scene, params, progress=progress)
-    return spec, params, result, time.perf_counter() - t0
-
-
 def cmd_run(args) -> int:
-    try:
-        spec = registry.get(args.scene)
-    except KeyError:
-        names = [s.name for s in registry.all_specs()]
-        print(f"error: unknown scene {args.scene!r}; choose one of {names}", file=sys.stderr)
-        return 2
+    from .api.result import run_overrides
+
     try:
         overrides = _parse_sets(args.set or [])
-        spec, params, result, wall = run_scene(args.scene, overrides, progress=not args.quiet)
-    except registry.UnknownParameter as err:
-        valid = ", ".join(p.name for p in spec.params)
-        print(
-            f"error: unknown parameter {err.args[0]!r} for scene {spec.name!r}; "
-            f"valid keys: {valid}",
-            file=sys.stderr,
-        )
-        return 2
+        result = run_overrides(args.scene, overrides, progress=not args.quiet)
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     except SimulationError as err:
         print(f"error: run stopped: {err}", file=sys.stderr)
         return 3
-    vers = versions()
-    summary = summary_dict(
-        spec.name,
-        params,
-        result,
-        wall,
-        effects=spec.effect_names(params),
-        device=_device(),
-        versions=vers,
-    )
     if not args.quiet:
         for k, v in result.metrics.items():
             print(f"{k:>24s} = {v}")
-        print(f"{'steps':>24s} = {result.steps}\n{'wall_s':>24s} = {wall:.3f}")
+        print(f"{'steps':>24s} = {result.steps}\n{'wall_s':>24s} = {result.wall_s:.3f}")
     if args.summary:
-        write_summary(args.summary, summary)
+        write_summary(args.summary, result.summary())
     if args.out:
-        from .io.hdf5 import write_run
-
-        write_run(args.out, spec.name, params, result, vers)
-        out = pathlib.Path(args.out)
+        out = result.save(args.out)
         for name, draw in result.figures.items():
             draw(out.with_name(f"{out.stem}_{name}.png"))
     return 0
@@ -130,6 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="ibmdem", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="cmd", required=True)
     p = sub.add_parser("scenes", help="list scenes with their parameters, defaults and units")
+    p.add_argument("--json", action="store_true", help="machine-readable JSON listing")
     p.set_defaults(func=cmd_scenes)
     p = sub.add_parser("run", help="run a scene")
     p.add_argument("scene")

@@ -151,7 +151,7 @@ def run(scene: Scene, p: dict, progress: bool = True) -> RunResult:
 
     n_steps = sim.n_steps
     obs0 = jax.tree_util.tree_map(lambda x: np.asarray(x)[None], observe(sim.state))
-    _, series = run_simulation(sim, observe, progress=progress, desc="collision")
+    state, series = run_simulation(sim, observe, progress=progress, desc="collision")
     series = {k: np.concatenate([obs0[k], series[k]]) for k in series}
     t, ov = series["t"], series["overlap"]
     t_on, t_off = _crossings(t, ov)
@@ -173,7 +173,7 @@ def run(scene: Scene, p: dict, progress: bool = True) -> RunResult:
         "angular_momentum_change": float(dl),
         "dt": float(scene.time.dt),
     }
-    return RunResult(metrics=metrics, steps=n_steps, series=series)
+    return RunResult(metrics=metrics, steps=n_steps, series=series, state=state)
 
 
 SPEC = register(

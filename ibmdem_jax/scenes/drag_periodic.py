@@ -196,7 +196,7 @@ def run(scene: Scene, p: dict, progress: bool = True) -> RunResult:
         "dt": dt,
     }
     attrs = {"spacing": grid.spacing, "bc": str(grid.bc), "box": L}
-    return RunResult(metrics=metrics, steps=n_steps, series=series, attrs=attrs)
+    return RunResult(metrics=metrics, steps=n_steps, series=series, attrs=attrs, state=state)
 
 
 SPEC = register(

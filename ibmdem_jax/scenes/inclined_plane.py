@@ -389,7 +389,13 @@ def run(scene: Scene, p: dict, progress: bool = True) -> RunResult:
         )
     figures = {"profiles": lambda path: profiles_figure(series, p, path)}
     return RunResult(
-        metrics=m, steps=sim.n_steps, series=series, fields=fields, attrs=attrs, figures=figures
+        metrics=m,
+        steps=sim.n_steps,
+        series=series,
+        fields=fields,
+        attrs=attrs,
+        figures=figures,
+        state=state,
     )
 
 

@@ -118,7 +118,9 @@ def run(scene: Scene, p: dict, progress: bool = True) -> RunResult:
         "max_divergence": float(series["max_div"].max()),
         "dt": dt,
     }
-    return RunResult(metrics=metrics, steps=n_steps, series=series, fields=fields, attrs=attrs)
+    return RunResult(
+        metrics=metrics, steps=n_steps, series=series, fields=fields, attrs=attrs, state=state
+    )
 
 
 SPEC = register(

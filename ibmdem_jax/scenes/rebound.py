@@ -164,7 +164,11 @@ def run(scene, p: dict, progress: bool = True) -> RunResult:
         return run_ode(p)
     state, series, sim = simulate(scene, p, progress, "rebound")
     return RunResult(
-        metrics=metrics(series, p, sim), steps=sim.n_steps, series=series, attrs=grid_attrs(sim)
+        metrics=metrics(series, p, sim),
+        steps=sim.n_steps,
+        series=series,
+        attrs=grid_attrs(sim),
+        state=state,
     )
 
 

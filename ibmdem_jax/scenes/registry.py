@@ -2,8 +2,9 @@
 
 A :class:`SceneSpec` lists its parameters (:class:`Param`, SI units), a
 ``build(params) -> Scene`` function and a ``run(scene, params, progress) ->
-RunResult`` function. ``--set KEY=VALUE`` overrides are parsed and validated
-here, so every scene reports bad input the same way.
+RunResult`` function. ``--set KEY=VALUE`` overrides (strings) and the typed
+values of the Python API (:func:`ibmdem_jax.run`) are parsed, type-checked and
+validated here, so every scene reports bad input the same way.
 """
 
 from __future__ import annotations
@@ -11,6 +12,8 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from typing import Any
+
+import numpy as np
 
 from ..core.validate import check_choice, check_range
 
@@ -65,7 +68,54 @@ class Param:
             ) from None
         return self.validate(value)
 
+    def coerce(self, value):
+        """``value`` as this parameter's ``kind``; ``ValueError`` naming the
+        parameter when it is of another type. Python and NumPy numbers are
+        converted (an int for a float, an integral float for an int); other
+        array-likes (JAX arrays, tracers) pass through unchanged for float
+        parameters, so a gradient can flow through them."""
+        kind, name = self.kind, self.name
+
+        def bad():
+            return ValueError(
+                f"{name} = {value!r} is not a valid {kind.__name__} ({self.doc}, in {self.unit})"
+            )
+
+        is_bool = isinstance(value, (bool, np.bool_))
+        if kind is bool:
+            if is_bool or (isinstance(value, (int, np.integer)) and value in (0, 1)):
+                return bool(value)
+            raise bad()
+        if kind is str:
+            if isinstance(value, str):
+                return value
+            raise bad()
+        if kind is tuple:
+            if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
+                raise bad()
+            try:
+                return tuple(float(x) for x in value)
+            except (TypeError, ValueError):
+                raise bad() from None
+        if is_bool or isinstance(value, (str, bytes)) or value is None:
+            raise bad()
+        if kind is int:
+            if isinstance(value, (int, np.integer)):
+                return int(value)
+            if isinstance(value, (float, np.floating)) and float(value).is_integer():
+                return int(value)
+            raise bad()
+        if kind is float:
+            if isinstance(value, (int, float, np.integer, np.floating)):
+                return float(value)
+            if not hasattr(value, "__float__") and not hasattr(value, "shape"):
+                raise bad()
+        return value
+
     def validate(self, value):
+        """Check ``value`` (its type, then its range or choices); returns it
+        as this parameter's ``kind``."""
+        value = self.coerce(value)
         field = f"{self.name}"
         if self.choices is not None:
             check_choice(field, value, self.choices)
@@ -77,16 +127,20 @@ class Param:
             check_range(field, value, self.lo, self.hi, lo_open=self.lo_open, hi_open=self.hi_open)
         return value
 
+    def range_text(self) -> str | None:
+        """The allowed numeric range, e.g. ``"(0, inf)"`` (None: unbounded or a choice)."""
+        if self.choices is not None or (self.lo is None and self.hi is None):
+            return None
+        lo = "-inf" if self.lo is None else f"{self.lo:g}"
+        hi = "inf" if self.hi is None else f"{self.hi:g}"
+        left = "(" if (self.lo_open or self.lo is None) else "["
+        right = ")" if (self.hi_open or self.hi is None) else "]"
+        return f"{left}{lo}, {hi}{right}"
+
     def describe(self) -> str:
-        rng = ""
+        rng = self.range_text() or ""
         if self.choices is not None:
             rng = "{" + "|".join(map(str, self.choices)) + "}"
-        elif self.lo is not None or self.hi is not None:
-            lo = "-inf" if self.lo is None else f"{self.lo:g}"
-            hi = "inf" if self.hi is None else f"{self.hi:g}"
-            left = "(" if (self.lo_open or self.lo is None) else "["
-            right = ")" if (self.hi_open or self.hi is None) else "]"
-            rng = f"{left}{lo}, {hi}{right}"
         unit = f" [{self.unit}]" if self.unit and self.unit != "-" else ""
         return f"{self.name} = {self.default!r}{unit} {rng}  {self.doc}"
 
@@ -102,6 +156,7 @@ class RunResult:
         fields: final fields, name -> array (e.g. staggered velocity components).
         attrs: extra attributes for the output file (grid spacing, offsets...).
         figures: name -> ``draw(path)`` writing that figure as a PNG.
+        state: the final state pytree of the run (None where the scene keeps none).
     """
 
     metrics: dict
@@ -110,6 +165,7 @@ class RunResult:
     fields: dict = dataclasses.field(default_factory=dict)
     attrs: dict = dataclasses.field(default_factory=dict)
     figures: dict = dataclasses.field(default_factory=dict)
+    state: Any = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -154,17 +210,19 @@ class SceneSpec:
                 return p
         raise UnknownParameter(name)
 
-    def resolve(self, overrides: dict[str, str] | None = None, **values) -> dict:
-        """Defaults updated by string ``overrides`` (CLI) and typed ``values``."""
+    def resolve(self, overrides: dict | None = None, **values) -> dict:
+        """Defaults updated by ``overrides`` and then ``values``.
+
+        A string value is parsed as ``--set KEY=VALUE`` text (:meth:`Param.parse`),
+        any other value is type-checked and validated (:meth:`Param.validate`);
+        an unknown key raises :class:`UnknownParameter`.
+        """
         params = {p.name: p.default for p in self.params}
-        for key, text in (overrides or {}).items():
+        for key, value in {**(overrides or {}), **values}.items():
             if key not in params:
                 raise UnknownParameter(key)
-            params[key] = self.param(key).parse(text)
-        for key, value in values.items():
-            if key not in params:
-                raise UnknownParameter(key)
-            params[key] = self.param(key).validate(value)
+            prm = self.param(key)
+            params[key] = prm.parse(value) if isinstance(value, str) else prm.validate(value)
         return params
 
 

@@ -130,6 +130,7 @@ def build(p: dict, name: str = "settling") -> Scene:
     u_ref = max(
         p["release_velocity"], schiller_naumann_velocity(D, p["rho_p"], p["rho_f"], p["mu"])
     )
+    _check_free_phase(p, h, u_ref)
     return Scene(
         name=name,
         effects=Effects(frozenset(fx)),
@@ -155,6 +156,30 @@ def build(p: dict, name: str = "settling") -> Scene:
         contact=contact_part(p),
         numerics=numerics,
     )
+
+
+def _check_free_phase(p: dict, h: float, u_ref: float) -> None:
+    """Refuse a ``t_end`` that leaves no free step after the prescribed approach.
+
+    The approach lasts ``t_a = approach_length / release_velocity``; with the
+    scene's own step ``dt = min(cfl h / u_ref, diffusion_number h^2 / nu)``
+    (the rule of :func:`~ibmdem_jax.coupling.assemble.natural_dt`), ``t_end >=
+    t_a + dt`` leaves at least one free step however ``t_end`` is cut into
+    whole steps (``n = ceil(t_end / dt)`` steps of ``t_end / n``, of which
+    ``round(t_a n / t_end) <= n - 1`` are prescribed). A batch's common step
+    is no longer than a member's own, so the bound holds there too.
+    """
+    t_a = _approach_time(p)
+    if t_a <= 0:
+        return
+    dt = min(p["cfl"] * h / u_ref, p["diffusion_number"] * h * h * p["rho_f"] / p["mu"])
+    smallest = t_a + dt
+    if p["t_end"] < smallest * (1 - 1e-12):
+        raise ValueError(
+            f"t_end = {p['t_end']:g} s ends inside the prescribed approach "
+            f"(approach_length / release_velocity = {t_a:.6g} s); allowed t_end >= "
+            f"{smallest:.6g} s (the approach plus one free step of dt = {dt:.3g} s)"
+        )
 
 
 def observe(s):
@@ -215,6 +240,7 @@ def run(scene: Scene, p: dict, progress: bool = True) -> RunResult:
         series=series,
         fields=fields,
         attrs=grid_attrs(sim),
+        state=state,
     )
 
 

@@ -99,7 +99,9 @@ def run(scene: Scene, p: dict, progress: bool = True) -> RunResult:
         "reynolds": p["u0"] / (p["mu"] / p["rho"] * k),
         "dt": dt,
     }
-    return RunResult(metrics=metrics, steps=n_steps, series=series, fields=fields, attrs=attrs)
+    return RunResult(
+        metrics=metrics, steps=n_steps, series=series, fields=fields, attrs=attrs, state=state
+    )
 
 
 SPEC = register(
