@@ -176,7 +176,14 @@ def test_sweep_inputs():
         ib.sweep("rebound", mu=0.1)
     with pytest.raises(ValueError, match="mu = -1"):  # every member validated before any runs
         ib.sweep("rebound", mu=[0.1, -1.0])
-    from ibmdem_jax.api.sweep import member_values
+    from ibmdem_jax.api.sweep import _batchable, member_values
+
+    # one vmapped rollout unless a swept key sets shapes/statics or the tier is the ODE's
+    spec = registry.get("rebound")
+    sets = [spec.resolve(mu=0.1), spec.resolve(mu=0.2)]
+    assert _batchable(spec, ("mu",), sets) and not _batchable(spec, ("resolution",), sets)
+    assert not _batchable(spec, ("mu",), [dict(p, tier="ode") for p in sets])
+    assert not _batchable(registry.get("taylor-green"), ("mu",), sets)
 
     swept, members = member_values({"mu": [1, 2], "e_max": [0.5, 0.6], "n": 3}, product=True)
     assert (
