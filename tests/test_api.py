@@ -220,3 +220,13 @@ def test_scenes_lists_every_scene_with_units_and_ranges(capsys):
     assert data == json.loads(listing.to_json())
     assert main(["scenes"]) == 0
     assert capsys.readouterr().out.strip() == str(listing).strip()
+
+
+def test_plots_of_a_run_and_a_sweep(single_runs, batched, tmp_path):
+    """Result.plot and SweepResult.plot draw through ibmdem_jax.plots.plot_run:
+    the sphere's trajectory, the restitution against St of the sweep."""
+    paths = single_runs[0].plot(tmp_path)
+    assert [p.name for p in paths] == ["rebound_trajectory.png"] and paths[0].stat().st_size > 0
+    paths = batched.plot(tmp_path)
+    assert [p.name for p in paths] == ["rebound_restitution_vs_stokes.png"]
+    assert paths[0].stat().st_size > 0

@@ -178,14 +178,11 @@ class Result:
 
     def plot(self, out=None) -> list[pathlib.Path]:
         """The figures that suit the scene (:func:`ibmdem_jax.plots.plot_run`),
-        written to the folder ``out``; returns their paths."""
-        try:
-            from ..plots import plot_run
-        except ModuleNotFoundError as err:
-            if err.name != "ibmdem_jax.plots":
-                raise
-            return draw_figures(self.figures, out, self.scene)
-        return [pathlib.Path(p) for p in plot_run(self, out)]
+        written to the folder ``out`` (default: the working directory);
+        returns their paths."""
+        from ..plots import plot_run
+
+        return [pathlib.Path(p) for p in plot_run(self, "." if out is None else out)]
 
     def __repr__(self) -> str:
         wall = "?" if self.wall_s is None else f"{self.wall_s:.3g} s"
@@ -200,18 +197,6 @@ class Result:
         if self.fields:
             lines.append(f"  fields: {', '.join(self.fields)}")
         return "\n".join(lines)
-
-
-def draw_figures(figures: dict, out, stem: str) -> list[pathlib.Path]:
-    """Each ``draw(path)`` of ``figures`` to ``out/<stem>_<name>.png``."""
-    folder = pathlib.Path("." if out is None else out)
-    folder.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for name, draw in figures.items():
-        path = folder / f"{stem}_{name}.png"
-        draw(path)
-        paths.append(path)
-    return paths
 
 
 def _is_scalar(v) -> bool:

@@ -26,7 +26,7 @@ import time
 import numpy as np
 
 from .files import read_extras, read_sweep, write_sweep
-from .result import Result, draw_figures, get_spec, resolve, run_resolved
+from .result import Result, get_spec, resolve, run_resolved
 
 
 @dataclasses.dataclass(repr=False)
@@ -74,18 +74,12 @@ class SweepResult:
         return cls(scene, members, swept, info)
 
     def plot(self, out=None) -> list[pathlib.Path]:
-        """The sweep's figures (:func:`ibmdem_jax.plots.plot_run`, e.g. the
-        restitution against St of a rebound sweep) in the folder ``out``."""
-        try:
-            from ..plots import plot_run
-        except ModuleNotFoundError as err:
-            if err.name != "ibmdem_jax.plots":
-                raise
-            paths = []
-            for i, m in enumerate(self.members):
-                paths += draw_figures(m.figures, out, f"{self.scene}_{i:06d}")
-            return paths
-        return [pathlib.Path(p) for p in plot_run(self, out)]
+        """The sweep's figures (:func:`ibmdem_jax.plots.plot_run`: restitution
+        against St for a rebound sweep) in the folder ``out`` (default: the
+        working directory)."""
+        from ..plots import plot_run
+
+        return [pathlib.Path(p) for p in plot_run(self, "." if out is None else out)]
 
     def __len__(self) -> int:
         return len(self.members)
