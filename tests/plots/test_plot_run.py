@@ -1,5 +1,6 @@
 """plot_run and ``ibmdem plot`` on one small real rebound run (the St = 27
-case's sphere and liquid, D/dx = 6, axisymmetric: ~15 s with compilation)."""
+case's sphere and liquid, D/dx = 6, axisymmetric, field snapshots every 5
+steps: ~15 s with compilation)."""
 
 import pathlib
 import types
@@ -9,7 +10,6 @@ import pytest
 
 from ibmdem_jax import cli
 from ibmdem_jax.plots import plot_run, style
-from ibmdem_jax.scenes import registry
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -20,11 +20,15 @@ def valid_png(path) -> bool:
 
 
 @pytest.fixture(scope="module")
-def rebound():
-    spec = registry.get("rebound")
-    p = spec.resolve(resolution=6, geometry="axisymmetric", t_end=0.07)
-    res = spec.run(spec.build(p), p, progress=False)
-    return p, res
+def result():
+    import ibmdem_jax as ib
+
+    return ib.run("rebound", resolution=6, geometry="axisymmetric", t_end=0.07, snapshot_every=5)
+
+
+@pytest.fixture(scope="module")
+def rebound(result):
+    return result.params, result
 
 
 @pytest.fixture
@@ -90,6 +94,21 @@ def test_ibmdem_plot_on_a_written_run_file(rebound, tmp_path, capsys):
     printed = [pathlib.Path(x) for x in capsys.readouterr().out.split()]
     assert printed == [out / "rebound_trajectory.png"]
     assert valid_png(printed[0])
+
+
+def test_saved_run_with_snapshots_plots_the_vorticity_slice_at_contact(result, tmp_path, capsys):
+    """The API's run file (with snapshots and its XDMF sidecar) through ``ibmdem
+    plot``: the trajectory and the vorticity slice of the snapshot closest to the
+    contact instant."""
+    h5 = result.save(tmp_path / "run.h5")
+    assert h5.with_suffix(".xmf").is_file()
+    t = np.array([s.t for s in result.snapshots])
+    assert len(t) > 10 and np.min(np.abs(t - result.metrics["t_contact"])) < 5 * result.attrs["dt"]
+    out = tmp_path / "figs"
+    assert cli.main(["plot", str(h5), "--out", str(out)]) == 0
+    printed = sorted(pathlib.Path(x).name for x in capsys.readouterr().out.split())
+    assert printed == ["rebound_trajectory.png", "rebound_vorticity.png"]
+    assert all(valid_png(out / name) for name in printed)
 
 
 def test_ibmdem_plot_on_a_missing_file_exits_2_with_one_line(tmp_path, capsys):
