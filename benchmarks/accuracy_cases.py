@@ -8,7 +8,7 @@ in host memory) is its own.
 
 References:
 
-- rebound: Gondret et al. 2002 (``../shared/data/gondret2002``): the first
+- rebound: Gondret et al. 2002 (package data ``ibmdem_jax/_data/gondret2002``): the first
   apex measured on the digitised trajectory, and the RMS gap misfit over the
   measured times after contact (simulation aligned at its first contact);
 - settling (Re ~ 0.2, sphere on the axis of a duct / cylinder with no-slip

@@ -1,7 +1,7 @@
 """Classic single-sphere correlations (SI units) used to choose time steps and as references.
 
 - Schiller & Naumann (1933) drag, ``C_d = 24/Re (1 + 0.15 Re^0.687)`` for
-  ``Re <= 1000`` (``shared/data/README.md``).
+  ``Re <= 1000`` (Schiller & Naumann 1933, Z. Ver. Dtsch. Ing. 77, 318).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 A sphere of radius ``a`` moving at speed ``U`` towards a plane wall at gap
 ``delta`` (sphere bottom to wall) in Stokes flow feels ``F = kappa 6 pi mu a U``
-(Brenner 1961, Chem. Eng. Sci. 16, 242; ``shared/data/README.md``), with
+(Brenner 1961, Chem. Eng. Sci. 16, 242), with
 ``d = delta/a`` and ``alpha = arccosh(1 + d)``:
 
     kappa = (4/3) sinh(alpha) sum_{n>=1} n(n+1)/((2n-1)(2n+3)) (T_n - 1),

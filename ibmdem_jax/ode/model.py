@@ -33,7 +33,7 @@ c = lub_cutoff_ratio, d_r = d + e):
     to a grid force that saturates (``coupling.step`` module doc);
   * Schiller & Naumann (1933) inertial correction of the outer flow,
     ``SN = 1 + 0.15 Re^0.687``, ``Re = rho_f |w| D / mu``
-    (``shared/data/README.md``); the film is a viscous (Reynolds) flow and
+    (Schiller & Naumann 1933); the film is a viscous (Reynolds) flow and
     gets none;
   * ``s(w) = lub_separation`` while the gap opens (w > 0), 1 on approach, as
     ``DEMParams.lub_separation`` (0: the film cavitates on separation);

@@ -48,7 +48,7 @@ from .settling import PARAMS as SETTLING_PARAMS
 from .settling import STATIC_KEYS, base_metrics, grid_attrs, observe, simulate
 from .settling import build as settling_build
 
-#: Gondret et al. 2002, St = 27 (fluid properties: shared/data/README.md).
+#: Gondret et al. 2002, St = 27 (fluid properties: ibmdem_jax/_data/gondret2002/README.md).
 DEFAULTS = {
     "diameter": 6e-3,
     "rho_p": 7800.0,
