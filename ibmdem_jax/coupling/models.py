@@ -14,7 +14,8 @@ branch in the step. Their fields are static (changing one recompiles).
   - :class:`MeasuredInternal` — the internal-fluid momentum change measured
     on the grid (after Uhlmann 2005; Kempe & Froehlich 2012), the DEM on the
     true mass plus ``added_mass`` x the displaced mass carried through
-    collisions.
+    collisions, and on the true moment of inertia (a sphere has no
+    rotational added mass).
 
 - :class:`ForcingModel`: the weight ``beta`` of the direct forcing
   ``f = beta (u_p - u~)/dt`` (:mod:`ibmdem_jax.ibm.forcing`):
@@ -61,7 +62,12 @@ class InertiaModel(eqx.Module):
 
     @abc.abstractmethod
     def dem_density(self, rho_p, rho_f):
-        """(N,) density [kg/m^3] the DEM integrates."""
+        """(N,) density [kg/m^3] of the mass the DEM integrates."""
+
+    def dem_rot_density(self, rho_p, rho_f):
+        """(N,) density [kg/m^3] of the moment of inertia the DEM integrates
+        (default: that of the mass)."""
+        return self.dem_density(rho_p, rho_f)
 
     @abc.abstractmethod
     def held_force(self, i_f, i_t, dmom, p, prev_vel, params, dt) -> HeldForce:
@@ -127,6 +133,11 @@ class MeasuredInternal(InertiaModel):
 
     def dem_density(self, rho_p, rho_f):
         return rho_p + self.added_mass * rho_f
+
+    def dem_rot_density(self, rho_p, rho_f):
+        """``rho_p``: a sphere has no rotational added mass (the measured
+        internal angular momentum ``dL`` carries the internal fluid's spin)."""
+        return rho_p
 
     def held_force(self, i_f, i_t, dmom, p, prev_vel, params, dt):
         rho = params.fluid.rho

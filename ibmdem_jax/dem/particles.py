@@ -1,7 +1,12 @@
 """Particle state, contact parameters and effect switches (Izard et al. 2013, sec. 2.2).
 
 Masses are those of spheres, m = rho (4/3) pi R^3, and moments of inertia
-I = (2/5) m R^2 (also for a 2D run: spheres whose centres lie in a plane).
+I = (2/5) rho_I (4/3) pi R^3 R^2 (also for a 2D run: spheres whose centres
+lie in a plane), with rho_I = ``rot_density`` when it is set and ``density``
+otherwise. The two differ in a fluid when the translational mass carries an
+added mass: a sphere has none in rotation (the potential flow around a
+spinning sphere is at rest), so the coupling sets ``density = rho_p + C_M
+rho_f`` and ``rot_density = rho_p``.
 A ``fixed`` particle (a grain glued to a wall) has infinite mass: it never
 moves and a contact with it uses m_eff = m of the other particle.
 """
@@ -24,6 +29,8 @@ class Particles(eqx.Module):
     - ``pos`` (N, d) [m], ``vel`` (N, d) [m/s], ``omega`` (N, 3) [rad/s]
     - ``radius`` (N,) [m], ``density`` (N,) [kg/m^3] (polydisperse allowed)
     - ``fixed`` (N,) bool: glued grains (zero velocity, infinite mass)
+    - ``rot_density`` (N,) [kg/m^3] or None: the density of the moment of
+      inertia when it differs from ``density`` (module doc)
     """
 
     pos: jax.Array
@@ -32,6 +39,7 @@ class Particles(eqx.Module):
     radius: jax.Array
     density: jax.Array
     fixed: jax.Array
+    rot_density: jax.Array | None = None
 
     def __check_init__(self):
         n, d = np.shape(self.pos)
@@ -42,6 +50,9 @@ class Particles(eqx.Module):
         check_shape("particles.fixed", self.fixed, (n,))
         check_range("particles.radius", self.radius, 0.0, None, lo_open=True)
         check_range("particles.density", self.density, 0.0, None, lo_open=True)
+        if self.rot_density is not None:
+            check_shape("particles.rot_density", self.rot_density, (n,))
+            check_range("particles.rot_density", self.rot_density, 0.0, None, lo_open=True)
 
     @property
     def n(self) -> int:
@@ -58,8 +69,9 @@ class Particles(eqx.Module):
 
     @property
     def inertia(self):
-        """(N,) [kg m^2], I = (2/5) m R^2."""
-        return 0.4 * self.mass * self.radius**2
+        """(N,) [kg m^2], I = (2/5) rho_I (4/3) pi R^5 (module doc)."""
+        rho_i = self.density if self.rot_density is None else self.rot_density
+        return 0.4 * rho_i * (4.0 / 3.0) * math.pi * self.radius**5
 
     @property
     def inv_mass(self):
