@@ -1,4 +1,4 @@
-"""Accuracy against cost of the IBM/DEM coupling, 3D and axisymmetric (issues 4, 5).
+"""Accuracy against cost of the IBM/DEM coupling, 3D and axisymmetric.
 
 ``python benchmarks/run.py accuracy [--quick] [--json FILE]``. Float64, CPU.
 Every scene run below is a fresh process (``accuracy_cases.run_isolated``):

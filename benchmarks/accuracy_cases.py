@@ -1,4 +1,4 @@
-"""Cases of the accuracy-against-cost benchmark (issues 4 and 5).
+"""Cases of the accuracy-against-cost benchmark.
 
 Each case is a scene run described by a plain dict (``kind``, ``geometry``,
 ``resolution``, ...). :func:`run_isolated` runs one case in a fresh Python

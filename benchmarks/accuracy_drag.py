@@ -1,5 +1,5 @@
 """Stokes drag of a simple cubic array (scene ``drag-periodic``) against
-Hasimoto/Zick-Homsy across D/dx: error versus wall time (issue 4)."""
+Hasimoto/Zick-Homsy across D/dx: error versus wall time."""
 
 from __future__ import annotations
 

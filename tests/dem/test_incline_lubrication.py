@@ -47,7 +47,7 @@ def test_incline_rolls_without_slip(theta):
     assert math.tan(math.radians(theta)) < 3.5 * mu
     a = _incline_accel(theta, mu)
     want = 5 / 7 * G * math.sin(math.radians(theta))
-    assert abs(a - want) / want < 0.01  # issue spec: 1 %
+    assert abs(a - want) / want < 0.01  # acceptance: 1 %
 
 
 @pytest.mark.parametrize("theta", [55.0, 70.0])
@@ -57,7 +57,7 @@ def test_incline_slides(theta):
     assert math.tan(th) > 3.5 * mu
     a = _incline_accel(theta, mu)
     want = G * (math.sin(th) - mu * math.cos(th))
-    assert abs(a - want) / want < 0.01  # issue spec: 1 %
+    assert abs(a - want) / want < 0.01  # acceptance: 1 %
 
 
 def _lub_approach(stiffness, h_stop_over_eta=10.0):
@@ -89,7 +89,7 @@ def test_lubrication_analytic_v_of_h(stiffness):
     h, v, exact, v0, eta = _lub_approach(stiffness)
     assert np.all(np.isfinite(v)) and np.all(h > 0)
     # the implicit impulse is the exact path integral of eq. (6): v(h) holds to
-    # round-off for any dt; 1 % of v0 is the issue's tolerance.
+    # round-off for any dt; the tolerance is 1 % of v0.
     assert np.max(np.abs(v - exact)) / v0 < 0.01
     assert np.max(np.abs(v - exact)) / v0 < 1e-9
     assert abs((h[-1] + eta) / eta - 10.0) < 1e-3  # stops where v(h) = 0: h + eta = 10 eta

@@ -1,4 +1,4 @@
-"""IBM/DEM on the axisymmetric (r, z) tier (issue 5): volumes, drag, scene rules."""
+"""IBM/DEM on the axisymmetric (r, z) tier: volumes, drag, scene rules."""
 
 import math
 
@@ -29,7 +29,7 @@ def test_ring_volumes_sum_to_the_sphere_volume(res, phase):
     """sum alpha 2 pi r dr dz = 4/3 pi R^3: R' absorbs the midpoint rule's axis
     term h^2/24 d(alpha r)/dr|_0 (ibm/volume.py; without it the error is
     +h^2/(8 R^2) ~ 0.6 % at D/h = 8). Bound: 2.5e-3 at D/h = 6 and 1.5e-3 at
-    D/h >= 8 (measured <= 2.3e-3 and 1.4e-3), within the issue's 1 %."""
+    D/h >= 8 (measured <= 2.3e-3 and 1.4e-3), within the 1 % acceptance."""
     D = 2e-3
     grid = _cylinder(res, 2, 4, D)
     h = grid.spacing[0]

@@ -1,4 +1,4 @@
-"""Coupled IBM/DEM step: statics, input checks, differentiability (issue 4)."""
+"""Coupled IBM/DEM step: statics, input checks, differentiability."""
 
 import math
 

@@ -104,7 +104,7 @@ def test_gondret_first_apex_within_25_percent(st):
     internal-fluid inertia, C_M = 1/2 carried through contact, eq. (6) on the
     approach only; scenes/settling.py). Measured apex error: St 27 -2.5 %,
     St 152 -12.8 %; the paper's literal model gives -92 % / -70 %
-    (benchmarks/accuracy.py). The tolerance is the issue's."""
+    (benchmarks/accuracy.py). The tolerance is 25 % of the apex."""
     r = _case(st=st, geometry="axisymmetric", resolution=20, extra={"box_width": 8.0})
     assert r["metrics"]["rebounded"]
     assert abs(r["error"]) < 0.25

@@ -1,4 +1,4 @@
-"""Same case, two tiers (issue 5): 3D vs axisymmetric at the same D/dx.
+"""Same case, two tiers: 3D vs axisymmetric at the same D/dx.
 
 The Gondret St = 152 and St = 27 rebounds (4 D duct / cylinder of equal
 area, the scenes' validated coupling) and a settling sphere at Re ~ 7 run in

@@ -1,9 +1,9 @@
-"""Solid volume fraction: the sum of alpha matches the sphere volume (issue 4).
+"""Solid volume fraction: the sum of alpha matches the sphere volume.
 
 Acceptance: within 1 % at D/dx >= 8 wherever the centre sits in a cell. The
 indicator is exact in the continuum (ibm/volume.py), so the remaining error
 is the midpoint-rule error of a C^2 profile (measured < 1e-3); we assert the
-issue's 1 % and, as a regression guard on the construction, 2e-3.
+1 % acceptance and, as a regression guard on the construction, 2e-3.
 """
 
 import math
@@ -36,7 +36,7 @@ def test_volume_matches_sphere_anywhere_in_cell(res, component):
         c = jnp.asarray([[1.5, 1.5, 1.5]] + rng.uniform(0, h, (1, 3)))
         a = volume_field(g, component, c, jnp.asarray([0.5]), W)
         errs.append(abs(float(a.sum()) * h**3 / vol - 1))
-    assert max(errs) < 1e-2  # the issue's acceptance
+    assert max(errs) < 1e-2  # the 1 % acceptance
     assert max(errs) < 2e-3  # measured ~5e-4: guards the volume-corrected radius
 
 
