@@ -1,12 +1,21 @@
-"""The notebooks run end to end from a clean kernel (at small size).
+"""The notebooks run end to end from a clean kernel (at small size), and the
+stored ones are the generator's cells with the outputs of a real run.
 
 Each notebook reads ``IBMDEM_NOTEBOOK_SMALL=1`` and shrinks its grids,
-sweeps and iteration counts; everything else (imports, figures, fits) runs
-as a user would run it. Executed with nbclient in a fresh ``python3``
-kernel; a cell that raises fails the test.
+sweeps and iteration counts; everything else (imports, runs, figures, fits)
+runs as a user would run it. Executed with nbclient in a fresh ``python3``
+kernel whose working directory is a temporary folder (the notebooks write
+their figures and run files under ``out/`` there); a cell that raises fails
+the test. ``notebooks/make_notebooks.py`` writes the stored notebooks.
+
+At the small size, on the project's 2-core CPU with other jobs running,
+quickstart takes about 20 s and inclined_plane about 50 s (default suite);
+rebound_and_fit compiles the gradient of a whole resolved rebound for its fit
+and takes 4-10 minutes, so it is marked slow.
 """
 
 import pathlib
+import sys
 
 import pytest
 
@@ -14,30 +23,53 @@ nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
 
 NOTEBOOKS = pathlib.Path(__file__).resolve().parents[1] / "notebooks"
+sys.path.insert(0, str(NOTEBOOKS))
+from notebook_cells import NOTEBOOKS as CELLS  # noqa: E402
+
+# the figures each notebook draws at least (scene figures from r.plot come on top)
+MIN_IMAGES = {
+    "quickstart": 1,  # the trajectory against Gondret's
+    "rebound_and_fit": 3,  # the restitution curve, the fitted trajectories, the loss history
+    "inclined_plane": 2,  # the profiles, the fluxes against time
+}
 
 
-@pytest.mark.slow  # minutes: two fits and a resolved restitution curve
-@pytest.mark.parametrize("name", ["fit_restitution.ipynb"])
+def _outputs(nb, kind):
+    cells = [c for c in nb.cells if c.cell_type == "code"]
+    return [o for c in cells for o in c.get("outputs", []) if kind(o)]
+
+
+def _is_error(o):
+    return o.get("output_type") == "error"
+
+
+def _is_image(o):
+    return "image/png" in o.get("data", {})
+
+
+@pytest.mark.parametrize("name", sorted(CELLS))
+def test_stored_notebook_is_the_generators_and_was_run(name):
+    nb = nbformat.read(NOTEBOOKS / f"{name}.ipynb", as_version=4)
+    assert [(c.cell_type, c.source) for c in nb.cells] == [
+        ("markdown" if k == "md" else "code", s.strip("\n")) for k, s in CELLS[name]
+    ], "stale notebook: run python notebooks/make_notebooks.py"
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    assert all(c.execution_count is not None for c in code)
+    assert not _outputs(nb, _is_error)
+    assert len(_outputs(nb, _is_image)) >= MIN_IMAGES[name]
+
+
+SLOW = {"rebound_and_fit"}
+
+
+@pytest.mark.parametrize(
+    "name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n for n in sorted(CELLS)]
+)
 def test_notebook_executes(name, tmp_path, monkeypatch):
+    from make_notebooks import build, execute
+
     monkeypatch.setenv("IBMDEM_NOTEBOOK_SMALL", "1")
-    nb = nbformat.read(NOTEBOOKS / name, as_version=4)
-    client = nbclient.NotebookClient(
-        nb, timeout=900, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
-    )
-    client.execute()
-    errors = [
-        o
-        for c in nb.cells
-        if c.cell_type == "code"
-        for o in c.get("outputs", [])
-        if o.get("output_type") == "error"
-    ]
-    assert not errors
-    images = [
-        o
-        for c in nb.cells
-        if c.cell_type == "code"
-        for o in c.get("outputs", [])
-        if "image/png" in o.get("data", {})
-    ]
-    assert len(images) >= 3  # restitution curve, fitted trajectories, loss history
+    nb = build(name)
+    execute(nb, tmp_path, timeout=600)
+    assert not _outputs(nb, _is_error)
+    assert len(_outputs(nb, _is_image)) >= MIN_IMAGES[name]
