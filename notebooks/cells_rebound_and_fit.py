@@ -44,8 +44,12 @@ RES = 6 if SMALL else 10  # resolved tier: cells per diameter
 N_SWEEP = 3 if SMALL else 8  # viscosities in the resolved sweep
 STOKES_ODE = np.geomspace(8, 1000, 6 if SMALL else 24)
 MAX_ITER = 3 if SMALL else 40  # ODE-tier L-BFGS iterations
-RESOLVED_FIT_ITER = 1 if SMALL else 15
-print(f"D/dx = {RES}, {N_SWEEP} resolved members, {len(STOKES_ODE)} ODE members")
+RESOLVED_FIT_ITER = 15
+# the resolved fit compiles the gradient of a whole coupled rebound (minutes):
+# the quick run fits on the ODE tier only
+FIT_TIERS = ("ode",) if SMALL else ("ode", "axisymmetric")
+print(f"D/dx = {RES}, {N_SWEEP} resolved members, {len(STOKES_ODE)} ODE members, "
+      f"fits on {', '.join(FIT_TIERS)}")
 """,
     ),
     (
@@ -142,11 +146,13 @@ fit_ode.to_json()
     (
         "code",
         """
-seed = dict(fit_ode.fitted)
-p27 = spec.resolve(**dict(case[27], eta=seed["eta"], e_max=min(seed["e_max"], 0.999)))
-res27r, init_r = get_tier("axisymmetric")(p27, data[27], NAMES)
-fit_res = fit(res27r, init_r, NAMES, method="lbfgs", max_iter=RESOLVED_FIT_ITER)
-fit_res.to_json()
+fits = {"ode": fit_ode}
+if "axisymmetric" in FIT_TIERS:
+    seed = dict(fit_ode.fitted)
+    p27 = spec.resolve(**dict(case[27], eta=seed["eta"], e_max=min(seed["e_max"], 0.999)))
+    res27r, init_r = get_tier("axisymmetric")(p27, data[27], NAMES)
+    fits["axisymmetric"] = fit(res27r, init_r, NAMES, method="lbfgs", max_iter=RESOLVED_FIT_ITER)
+    display(fits["axisymmetric"].to_json())
 """,
     ),
     (
@@ -169,7 +175,7 @@ def rms(r):
 
 paper = {"eta": 4e-4, "e_max": 0.97}
 print(f"{'tier':>13s} {'St':>4s} {'RMS misfit/D, paper':>20s} {'fitted on St 27':>16s}")
-for tier, result in (("ode", fit_ode), ("axisymmetric", fit_res)):
+for tier, result in fits.items():
     extra = {"tier": "ode"} if tier == "ode" else {}
     for st in (27, 152):
         p = spec.resolve(**case[st], **extra)
@@ -188,7 +194,7 @@ for ax, st in zip(axes, (27, 152)):
     D = GONDRET_CASES[st]["diameter"]
     ax.plot(data_times(data[st]) * 1e3, data[st]["gap"] / D, "ko", mfc="none", ms=4,
             label="measured (Gondret et al. 2002)")
-    for tier, result, style in (("ode", fit_ode, "b-"), ("axisymmetric", fit_res, "r--")):
+    for (tier, result), style in zip(fits.items(), ("b-", "r--")):
         extra = {"tier": "ode"} if tier == "ode" else {}
         r = ib.run("rebound", **dict(case[st], **result.fitted, **extra,
                                      t_end=0.11 if st == 152 else 0.09))
@@ -208,8 +214,9 @@ plt.show()
         "code",
         """
 fig, ax = plt.subplots(figsize=(5, 3.5))
-ax.semilogy(fit_ode.loss_history, "b.-", label="ODE tier")
-ax.semilogy(fit_res.loss_history, "r^-", label=f"resolved, D/dx = {RES}")
+for (tier, result), style in zip(fits.items(), ("b.-", "r^-")):
+    label = "ODE tier" if tier == "ode" else f"resolved, D/dx = {RES}"
+    ax.semilogy(result.loss_history, style, label=label)
 ax.set_xlabel("L-BFGS iteration")
 ax.set_ylabel(r"loss $\\frac{1}{2}\\sum r^2$")
 ax.legend(fontsize=8)

@@ -9,9 +9,10 @@ their figures and run files under ``out/`` there); a cell that raises fails
 the test. ``notebooks/make_notebooks.py`` writes the stored notebooks.
 
 At the small size, on the project's 2-core CPU with other jobs running,
-quickstart takes about 20 s and inclined_plane about 50 s (default suite);
-rebound_and_fit compiles the gradient of a whole resolved rebound for its fit
-and takes 4-10 minutes, so it is marked slow.
+quickstart takes about 20 s, inclined_plane about 50 s and rebound_and_fit
+(whose quick run fits on the ODE tier only: the resolved fit compiles the
+gradient of a whole coupled rebound, minutes, and runs at the default size)
+about 130 s.
 """
 
 import pathlib
@@ -59,7 +60,7 @@ def test_stored_notebook_is_the_generators_and_was_run(name):
     assert len(_outputs(nb, _is_image)) >= MIN_IMAGES[name]
 
 
-SLOW = {"rebound_and_fit"}
+SLOW: set = set()
 
 
 @pytest.mark.parametrize(

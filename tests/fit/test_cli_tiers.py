@@ -4,6 +4,8 @@ ode`` fits a packaged Gondret trajectory and writes the summary."""
 
 import json
 
+import pytest
+
 from ibmdem_jax.cli import main
 from ibmdem_jax.data import GONDRET_CASES, data_file
 
@@ -24,6 +26,7 @@ def test_run_rebound_on_the_ode_tier(tmp_path):
     assert all(lo <= hi for lo, hi in zip(s["series"]["vz_min"], s["series"]["vz_max"]))
 
 
+@pytest.mark.slow
 def test_fit_gondret_trajectory_on_the_ode_tier(tmp_path):
     out = tmp_path / "fit.json"
     path = str(data_file("gondret2002", GONDRET_CASES[27]["file"]))

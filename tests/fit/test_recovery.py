@@ -48,6 +48,7 @@ def _recover(tier, st, truth, start, names):
     return fit(res, init, names, method="lbfgs", max_iter=60)
 
 
+@pytest.mark.slow
 def test_ode_tier_recovers_e_max_and_eta():
     r = _recover(
         "ode",
@@ -61,6 +62,7 @@ def test_ode_tier_recovers_e_max_and_eta():
     assert r.loss_final < 1e-6 * r.loss_initial
 
 
+@pytest.mark.slow
 def test_ode_tier_recovers_t_c_at_low_stokes():
     r = _recover("ode", [12.0, 20.0, 40.0], {"t_c": 1e-4}, {"t_c": 1.3e-4}, ("t_c",))
     assert abs(r.fitted["t_c"] / 1e-4 - 1) < 0.01

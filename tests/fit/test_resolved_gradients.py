@@ -118,6 +118,7 @@ def test_gradients_match_finite_differences_3d():
     _check_against_fd(outputs, X0)
 
 
+@pytest.mark.slow
 def test_forward_mode_matches_reverse_mode():
     """``jax.jvp`` (DirectAdjoint: the checkpointed scan is reverse-only)
     equals the reverse-mode Jacobian along a direction, to round-off."""
