@@ -33,6 +33,8 @@ import re
 
 import numpy as np
 
+from ..io.hdf5 import attr_value
+
 KINDS = ("points", "trajectory")
 #: Fewest rows of a data file, and fewest rising samples of a rebound.
 MIN_POINTS = 3
@@ -68,17 +70,6 @@ class FitData:
         return len(next(iter(self.arrays.values())))
 
 
-def _plain(value):
-    """An h5py attribute as a plain Python value (data only)."""
-    if isinstance(value, bytes):
-        return value.decode()
-    if isinstance(value, np.ndarray):
-        return tuple(value.tolist())
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
 def _read_hdf5(path: pathlib.Path):
     import h5py
 
@@ -95,7 +86,7 @@ def _read_hdf5(path: pathlib.Path):
             if len(set(shapes.values())) != 1 or arrays["t"].ndim != 1:
                 raise ValueError(f"{path}: series t and gap must be (n,) alike; got {shapes}")
             params, metrics = (
-                {k: _plain(v) for k, v in f[g].attrs.items()} if g in f else {}
+                {k: attr_value(v) for k, v in f[g].attrs.items()} if g in f else {}
                 for g in ("params", "metrics")
             )
     except OSError as err:

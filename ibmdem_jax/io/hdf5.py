@@ -65,7 +65,7 @@ def _dumps(value) -> str:
     return json.dumps(value, default=_json_default)
 
 
-def _py(value):
+def attr_value(value):
     """An HDF5 attribute as a plain Python value."""
     if isinstance(value, bytes):
         return value.decode()
@@ -192,7 +192,7 @@ def _tuples(params: dict) -> dict:
 
 def _loads(f, key, default):
     raw = f.attrs.get(key)
-    return default if raw is None else json.loads(_py(raw))
+    return default if raw is None else json.loads(attr_value(raw))
 
 
 def read_run(path) -> dict:
@@ -208,24 +208,26 @@ def read_run(path) -> dict:
     except OSError as err:
         raise ValueError(f"{path} is not a readable HDF5 run file ({err})") from None
     with f:
-        if _py(f.attrs.get("format")) != FORMAT:
+        if attr_value(f.attrs.get("format")) != FORMAT:
             raise ValueError(f"{path} is not an ibmdem_jax run file (format attr missing)")
         version = int(f.attrs.get("format_version", 1))
-        out = {"format_version": version, "kind": _py(f.attrs.get("kind", "run"))}
-        out["scene"] = _py(f.attrs["scene"])
+        out = {"format_version": version, "kind": attr_value(f.attrs.get("kind", "run"))}
+        out["scene"] = attr_value(f.attrs["scene"])
         out["steps"] = int(f.attrs["steps"])
         if version >= 2:
-            out["params"] = _tuples(json.loads(_py(f.attrs["scene_json"]))["params"])
+            out["params"] = _tuples(json.loads(attr_value(f.attrs["scene_json"]))["params"])
             out["metrics"] = _loads(f, "metrics_json", {})
         else:
-            out["params"] = {k: _py(v) for k, v in f["params"].attrs.items()}
-            out["metrics"] = {k: _py(v) for k, v in f["metrics"].attrs.items()}
+            out["params"] = {k: attr_value(v) for k, v in f["params"].attrs.items()}
+            out["metrics"] = {k: attr_value(v) for k, v in f["metrics"].attrs.items()}
         out["series"] = {k: f["series"][k][()] for k in f["series"]}
         out["fields"] = {k: f["fields"][k][()] for k in f.get("fields", {})}
-        out["attrs"] = {k: _py(v) for k, v in f["grid"].attrs.items()} if "grid" in f else {}
+        out["attrs"] = {k: attr_value(v) for k, v in f["grid"].attrs.items()} if "grid" in f else {}
         out["effects"] = tuple(_loads(f, "effects_json", []))
         out["versions"] = _loads(f, "versions_json", None) or {
-            k[len("version_") :]: _py(v) for k, v in f.attrs.items() if k.startswith("version_")
+            k[len("version_") :]: attr_value(v)
+            for k, v in f.attrs.items()
+            if k.startswith("version_")
         }
         out["snapshots"] = read_snapshots(f)
         out["state"] = read_state(f["state"]) if "state" in f else None
@@ -233,8 +235,10 @@ def read_run(path) -> dict:
         out["checkpoint"] = _loads(f, "checkpoint_json", None)
         out["recording"] = _loads(f, "recording_json", {})
         diag = f.get("diagnostics")
-        events = json.loads(_py(diag.attrs["events_json"])) if diag is not None else []
+        events = json.loads(attr_value(diag.attrs["events_json"])) if diag is not None else []
         out["events"] = [tuple(e) for e in events]
         phases = f["series"].attrs.get("phases_json")
-        out["phases"] = [tuple(p) for p in json.loads(_py(phases))] if phases is not None else None
+        out["phases"] = (
+            None if phases is None else [tuple(p) for p in json.loads(attr_value(phases))]
+        )
     return out
