@@ -19,12 +19,14 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/python -m ibmdem_jax.jobs.main
 
+# two pytest workers (pytest-xdist), one test file each at a time: the tests are
+# mostly XLA compilation, which is single-threaded
 test: $(STAMP)
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n 2 --dist loadfile
 
 # the slow validation tests; pytest's exit 5 ("no tests collected") is not a failure
 slow: $(STAMP)
-	$(BIN)/python -m pytest -m slow || test $$? -eq 5
+	$(BIN)/python -m pytest -m slow -n 2 --dist loadfile || test $$? -eq 5
 
 bench: $(STAMP)
 	$(BIN)/python -m pip install -q -e '.[bench]'
