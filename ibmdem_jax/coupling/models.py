@@ -69,6 +69,16 @@ class InertiaModel(eqx.Module):
         (default: that of the mass)."""
         return self.dem_density(rho_p, rho_f)
 
+    def dem_particles(self, particles, rho_p, rho_f):
+        """``particles`` (DEM) with the densities of the mass and of the moment
+        of inertia that this model integrates."""
+        return eqx.tree_at(
+            lambda q: (q.density, q.rot_density),
+            particles,
+            (self.dem_density(rho_p, rho_f), self.dem_rot_density(rho_p, rho_f)),
+            is_leaf=lambda x: x is None,
+        )
+
     @abc.abstractmethod
     def held_force(self, i_f, i_t, dmom, p, prev_vel, params, dt) -> HeldForce:
         """Force and torque held over the DEM substeps.

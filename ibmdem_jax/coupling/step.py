@@ -312,15 +312,7 @@ def make_coupled_step(
     )
 
     def with_density(p: DEMParticles, params: CoupledParams) -> DEMParticles:
-        """The particles with the densities of the mass and of the moment of
-        inertia that the inertia model integrates."""
-        rho_p, rho_f = params.rho_p, params.fluid.rho
-        return eqx.tree_at(
-            lambda q: (q.density, q.rot_density),
-            p,
-            (inertia.dem_density(rho_p, rho_f), inertia.dem_rot_density(rho_p, rho_f)),
-            is_leaf=lambda x: x is None,
-        )
+        return inertia.dem_particles(p, params.rho_p, params.fluid.rho)
 
     @jax.named_call
     def internal_momentum(u, p):
