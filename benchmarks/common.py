@@ -7,6 +7,7 @@ import os
 import pathlib
 import platform
 import statistics
+import subprocess
 import time
 
 import jax
@@ -57,14 +58,56 @@ def time_interleaved(fns: dict, repeats: int = 5) -> dict:
     return out
 
 
+def _cpu_model() -> str:
+    try:
+        for line in pathlib.Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def _versions() -> dict:
+    from importlib import metadata
+
+    out = {"python": platform.python_version()}
+    for dist in ("jax", "jaxlib", "numpy", "equinox", "jax-cfd", "jax-md"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = None
+    return out
+
+
+def _git_commit() -> str | None:
+    try:
+        return (
+            subprocess.run(
+                ["git", "rev-parse", "--short", "HEAD"],
+                cwd=RESULTS.parent,
+                capture_output=True,
+                text=True,
+                timeout=5,
+            ).stdout.strip()
+            or None
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
 def machine() -> dict:
+    """The machine and software a result was measured on."""
     dev = jax.devices()[0]
     return {
         "platform": dev.platform,
         "device": getattr(dev, "device_kind", str(dev)),
+        "cpu_model": _cpu_model(),
         "cpu_count": os.cpu_count(),
         "processor": platform.processor() or platform.machine(),
         "jax": jax.__version__,
+        "versions": _versions(),
+        "git_commit": _git_commit(),
         "devices": len(jax.devices()),
         "xla_flags": os.environ.get("XLA_FLAGS", ""),
         "load_average": os.getloadavg(),
