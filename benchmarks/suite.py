@@ -1,6 +1,6 @@
 """The whole benchmark suite: every benchmark, one table, one summary figure.
 
-    python benchmarks/run.py all [--quick] [--json FILE] [--only a,b] [--skip a,b]
+    python benchmarks/run.py all [--quick] [--json FILE] [--only a,b] [--skip a,b] [--reuse a,b]
 
 Runs each benchmark of :data:`SUITE` in a fresh Python process (so one
 benchmark's XLA caches, x64 switch or memory do not touch the next; float32
@@ -18,8 +18,11 @@ met}``. From these it writes
 Each benchmark's own figures (``scaling.png``, ``accuracy_cost.png`` ...) are
 written by that benchmark. Results go to ``benchmarks/results/``, or to
 ``benchmarks/results/quick/`` with ``--quick`` so that a quick run never
-overwrites the full figures. A benchmark that fails is reported (exit code,
-last lines of its output) and the others still run; the suite exits 1.
+overwrites the full figures. ``--reuse a,b`` takes those benchmarks' stored
+JSON instead of running them (their rows say so, with the file's date and
+commit), for the long ones (``accuracy`` takes about an hour). A benchmark
+that fails is reported (exit code, last lines of its output) and the others
+still run; the suite exits 1.
 """
 
 from __future__ import annotations
@@ -218,17 +221,31 @@ def run_one(name: str, quick: bool, out_dir: pathlib.Path, timeout_s: float) -> 
     return rec
 
 
+def stored(name: str, out_dir: pathlib.Path) -> dict:
+    """The record of a benchmark read from its stored JSON (not run now)."""
+    js = out_dir / f"{name}.json"
+    if not js.exists():
+        return {"name": name, "rc": "no stored JSON", "json": str(js), "wall_s": 0.0}
+    res = json.loads(js.read_text())
+    m = res.get("machine", {})
+    when = res.get("started") or time.strftime("%Y-%m-%d", time.gmtime(js.stat().st_mtime))
+    what = f"{when}, commit {m['git_commit']}" if m.get("git_commit") else when
+    return {"name": name, "rc": 0, "json": str(js), "wall_s": 0.0, "stored": what}
+
+
 def main(argv: list[str]) -> dict:
     ap = argparse.ArgumentParser(prog="benchmarks/run.py all", description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small cases (a few minutes in all)")
     ap.add_argument("--json", default=None, help="suite JSON (default results/[quick/]suite.json)")
     ap.add_argument("--only", default="", help="comma-separated subset of " + ",".join(NAMES))
     ap.add_argument("--skip", default="", help="comma-separated benchmarks to leave out")
+    ap.add_argument("--reuse", default="", help="comma-separated benchmarks read from stored JSON")
     ap.add_argument("--timeout", type=float, default=3600.0, help="per benchmark [s]")
     args = ap.parse_args(argv)
     only = [n for n in args.only.split(",") if n] or list(NAMES)
     skip = {n for n in args.skip.split(",") if n}
-    for n in [*only, *skip]:
+    reuse = {n for n in args.reuse.split(",") if n}
+    for n in [*only, *skip, *reuse]:
         if n not in NAMES:
             raise SystemExit(f"unknown benchmark {n!r}; choose from {', '.join(NAMES)}")
     out_dir = RESULTS / "quick" if args.quick else RESULTS
@@ -238,14 +255,18 @@ def main(argv: list[str]) -> dict:
     suite["runs"], rows = [], []
     for name in [n for n in NAMES if n in only and n not in skip]:
         print(f"== {name}: {dict(SUITE)[name]}", flush=True)
-        rec = run_one(name, args.quick, out_dir, args.timeout)
+        if name in reuse:
+            rec = stored(name, out_dir)
+        else:
+            rec = run_one(name, args.quick, out_dir, args.timeout)
         suite["runs"].append(rec)
         if rec["rc"] != 0 or not pathlib.Path(rec["json"]).exists():
             print(f"   FAILED (rc {rec['rc']}):\n{rec.get('log_tail', '')}", flush=True)
             rows.append(dict(row(name, "run", f"failed (rc {rec['rc']})"), benchmark=name))
             continue
         res = json.loads(pathlib.Path(rec["json"]).read_text())
-        got = [dict(r, benchmark=name) for r in rows_for(name, res)]
+        tag = name if name not in reuse else f"{name} (stored {rec['stored']})"
+        got = [dict(r, benchmark=tag) for r in rows_for(name, res)]
         rows.extend(got)
         print(f"   {rec['wall_s']:.0f} s, {len(got)} rows", flush=True)
         for r in got:
