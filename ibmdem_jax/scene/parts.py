@@ -15,6 +15,7 @@ import equinox as eqx
 import numpy as np
 
 from ..core.validate import check_choice, check_range, check_shape, check_unit_vector, is_concrete
+from .memory import check_memory
 
 BOUNDARY_TYPES = ("periodic", "no-slip", "free-slip")
 GEOMETRIES = ("cartesian", "axisymmetric")
@@ -309,7 +310,9 @@ class Scene(eqx.Module):
     contact parameters (needed by contact and lubrication effects),
     ``numerics`` the static numerical choices. Cross-part invariants:
     fluid effects need a domain and a fluid; contacts and ibm need particles;
-    all parts agree on the number of dimensions.
+    all parts agree on the number of dimensions; the grid of a fluid scene
+    fits in the device's free memory (:mod:`.memory`, estimated before
+    anything is allocated).
     """
 
     name: str = eqx.field(static=True)
@@ -352,6 +355,8 @@ class Scene(eqx.Module):
             raise ValueError(f"scene parts disagree on the number of dimensions: {sorted(dims)}")
         if self.domain is not None and self.domain.axisymmetric:
             self._check_axisymmetric()
+        if self.domain is not None and "fluid" in fx:
+            check_memory(self.domain.cells, self.numerics.dtype)
 
     def _check_axisymmetric(self):
         """An (r, z) scene: one sphere on the axis, moving along it, axial gravity."""
