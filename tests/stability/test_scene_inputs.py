@@ -163,3 +163,18 @@ def test_memory_estimate_covers_xla_buffer_assignment(dtype):
     est = memory.estimate_bytes(scene.domain.cells, dtype)
     assert used <= est, (used, est)
     assert used >= 0.5 * est, "the estimate should stay within 2x of what XLA assigns"
+
+
+def test_fixed_dt_above_stability_limit_is_refused():
+    """A fixed ``time.dt`` above the advective limit h / u_ref is refused with
+    the limit in the message; one just below builds."""
+    import dataclasses
+
+    scene = _build("rebound", {"resolution": 6})
+    h = min(scene.domain.spacing)
+    u_ref = float(scene.time.u_ref)
+    limit = h / u_ref
+    with pytest.raises(ValueError, match=r"time\.dt = .* above the stability limit"):
+        dataclasses.replace(scene, time=dataclasses.replace(scene.time, dt=1.5 * limit))
+    ok = dataclasses.replace(scene, time=dataclasses.replace(scene.time, dt=0.9 * limit))
+    assert ok.time.dt == pytest.approx(0.9 * limit)
