@@ -1,0 +1,196 @@
+"""One run split across devices: the fluid grid in slabs (``core.grid_sharding``).
+
+XLA fixes the number of host (CPU) devices when JAX starts, so each check runs
+in a fresh interpreter with ``XLA_FLAGS=--xla_force_host_platform_device_count=4``
+set before ``jax`` is imported; the one-device reference is the same step
+jitted without shardings in that process (it runs on device 0).
+
+Tolerance: the partitioned program performs the same floating-point
+operations as the one-device program except that reductions over the grid
+(the pressure's mean, the IBM force and torque integrals, FFT butterflies
+regrouped around the gathers) are summed per slab and then across slabs, a
+different association; a few steps of an O(1)-conditioned update amplify that
+round-off (1e-16 relative) by at most a few hundred, so 1e-12 relative to each
+field's scale (its max abs) is a bound with a margin of ~100 on what was
+measured (up to 1e-14). The angular velocity is compared on the scale
+``U / R`` (the largest particle speed over the radius, the rotation whose
+surface speed matches the translation): the spheres' torques nearly cancel,
+so ``max|omega|`` is 1e-4 of that scale and its own max would amplify the
+round-off of the torque sums by 1e4.
+"""
+
+import os
+import pathlib
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+REPO = pathlib.Path(__file__).resolve().parents[2]
+
+COMMON = textwrap.dedent(
+    """
+    import jax
+    jax.config.update("jax_enable_x64", True)
+    import jax.numpy as jnp
+    import numpy as np
+    from ibmdem_jax.core import grid_sharding as gs
+
+    assert jax.device_count() == 4, jax.devices()
+    MESH = gs.grid_mesh()
+
+    def rel(a, b):
+        scale = float(jnp.max(jnp.abs(b))) or 1.0
+        return float(jnp.max(jnp.abs(a - b))) / scale
+
+    def run_both(step, state, params, n_steps, **kw):
+        # one device (plain jit) and 4 devices (slabs); the compiled sharded
+        # step and its collectives
+        ref = jax.jit(step)
+        s1 = state
+        for _ in range(n_steps):
+            s1 = ref(s1, params)
+        placed = gs.shard_tree(state, MESH, **gs.fluid_layout(state), **kw)
+        prm = gs.replicate(params, MESH)
+        compiled = gs.sharded_step(step, MESH, placed, params, **kw).lower(placed, prm).compile()
+        s4 = placed
+        for _ in range(n_steps):
+            s4 = compiled(s4, prm)
+        return s1, s4, gs.collectives(compiled.as_text(), 4)
+
+    def check_slabs(x, grid_shape, axis):
+        spec = [None] * x.ndim
+        spec[axis] = "x"
+        assert x.sharding.spec == jax.sharding.PartitionSpec(*spec), x.sharding.spec
+        slab = list(x.shape)
+        slab[axis] //= 4
+        shards = x.addressable_shards
+        assert len(shards) == 4 and {tuple(s.data.shape) for s in shards} == {tuple(slab)}
+    """
+)
+
+FLUID = textwrap.dedent(
+    """
+    from ibmdem_jax.fluid import FluidParams, StaggeredGrid, navier_stokes
+
+    n = 32
+    rng = np.random.default_rng(0)
+    cases = {
+        "periodic": ((("periodic",) * 2,) * 3, 0),
+        "walls_z": ((("periodic",) * 2, ("periodic",) * 2, ("no-slip", "no-slip")), 0),
+        "walls_z_slab_y": ((("periodic",) * 2, ("periodic",) * 2, ("no-slip", "free-slip")), 1),
+    }
+    for name, (bc, axis) in cases.items():
+        grid = StaggeredGrid((n, n, n), (1e-2,) * 3, bc)
+        init, step = navier_stokes(grid, 2e-4, diffusion="crank_nicolson", time_scheme="ab2",
+                                   body_force=True)
+        u0 = tuple(jnp.asarray(0.01 * rng.standard_normal(grid.shape)) * grid.boundary_mask(a, jnp.float64)
+                   for a in range(3))
+        prm = FluidParams(jnp.asarray(1000.0), jnp.asarray(1e-3), jnp.asarray([0.1, 0.0, 0.0]))
+        s1, s4, coll = run_both(step, init(u0), prm, 4, axis=axis)
+        errs = [rel(a, b) for a, b in zip(s4.u + (s4.p,), s1.u + (s1.p,))]
+        assert max(errs) < 1e-12, (name, errs)
+        assert float(jnp.max(jnp.abs(s1.p))) > 0 and int(s4.step) == 4
+        for x in s4.u + (s4.p,) + s4.rate_prev:
+            check_slabs(x, grid.shape, axis)
+        # distributed, not replicated: halo exchanges of the stencils' shifted
+        # reads, and the spectral solve's gathers of the sharded axis
+        assert coll["count"].get("collective-permute", 0) > 0, coll["count"]
+        assert coll["count"].get("all-gather", 0) + coll["count"].get("all-to-all", 0) > 0
+        print(name, max(errs), coll["count"])
+    print("OK")
+    """
+)
+
+COUPLED = textwrap.dedent(
+    """
+    from ibmdem_jax.coupling.assemble import make_simulation
+    from ibmdem_jax.scene import (Contact, Domain, Effects, Fluid, Gravity, Numerics,
+                                  Particles, Scene, TimeControl, Wall)
+
+    h = 1e-3
+    cells = (32, 24, 16)
+    L = tuple(c * h for c in cells)
+    # four spheres D = 6 h: one 1 h above the bottom wall and falling, a pair
+    # overlapping by 0.02 h and approaching (a DEM pair contact), one rising
+    pos = np.array([[6, 8, 4.0], [14, 12, 8], [19.98, 12, 8], [26, 16, 10]]) * h
+    vel = np.array([[0, 0, -0.02], [0.03, 0, 0], [-0.03, 0, 0], [0.0, 0.02, 0.01]])
+    n = len(pos)
+    ez = np.array([0.0, 0.0, 1.0])
+    fx = {"fluid", "advection", "ibm", "gravity", "wall_contact", "pair_contact",
+          "friction", "rotation", "lubrication"}
+    scene = Scene(
+        name="grains", effects=Effects(frozenset(fx)), time=TimeControl(t_end=3e-4, dt=1e-4),
+        domain=Domain(L, cells, (("periodic",) * 2, ("periodic",) * 2, ("no-slip", "no-slip"))),
+        fluid=Fluid(rho=1000.0, mu=0.01),
+        particles=Particles(position=pos, velocity=vel, omega=np.zeros((n, 3)),
+                            radius=np.full(n, 3 * h), density=np.full(n, 2500.0),
+                            fixed=(False,) * n),
+        walls=(Wall(np.zeros(3), ez), Wall(L[2] * ez, -ez)),
+        gravity=Gravity(np.array([0.0, 0.0, -9.81])), contact=Contact(),
+        numerics=Numerics(dtype="float64"),
+    )
+    sim = make_simulation(scene, pairs=False)  # 4 spheres: all pairs, no cell list
+    s1, s4, coll = run_both(sim.step, sim.state, sim.params, 3, particles="shard")
+    p1, p4 = s1.particles, s4.particles
+    errs = {
+        "u": max(rel(a, b) for a, b in zip(s4.fluid.u, s1.fluid.u)),
+        "p": rel(s4.fluid.p, s1.fluid.p),
+        "pos": rel(p4.pos - sim.state.particles.pos, p1.pos - sim.state.particles.pos),
+        "vel": rel(p4.vel, p1.vel),
+        # omega on the scale U / R (module doc): the torques nearly cancel here
+        "omega": float(jnp.max(jnp.abs(p4.omega - p1.omega))) * 3 * h / float(jnp.max(jnp.abs(p1.vel))),
+        "force": rel(s4.force, s1.force),
+    }
+    assert max(errs.values()) < 1e-12, errs
+    # the pair collided (the DEM pair force reversed its approach) and the
+    # spheres turn
+    assert float(p1.vel[1, 0]) < 0.0 < float(p1.vel[2, 0]), p1.vel
+    assert float(jnp.max(jnp.abs(p1.omega))) > 0.0
+    for x in s4.fluid.u + (s4.fluid.p,):
+        check_slabs(x, cells, 0)
+    for x in (p4.pos, p4.vel, p4.omega, s4.force):
+        assert x.sharding.spec == jax.sharding.PartitionSpec("x"), x.sharding.spec
+        assert {s.data.shape[0] for s in x.addressable_shards} == {1}
+    assert coll["count"].get("collective-permute", 0) > 0, coll["count"]
+    assert coll["count"].get("all-reduce", 0) > 0, coll["count"]
+    print(errs, coll["count"])
+    print("OK")
+    """
+)
+
+
+def _run(code: str, n_devices: int = 4, timeout: float = 300):
+    env = dict(os.environ, PYTHONPATH=str(REPO), JAX_PLATFORMS="cpu")
+    env["XLA_FLAGS"] = f"--xla_force_host_platform_device_count={n_devices}"
+    return subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=timeout
+    )
+
+
+def test_sharded_fluid_step_matches_one_device():
+    """32^3 Navier-Stokes (AB2, Crank-Nicolson, central advection, a body
+    force), 4 steps from a random field, on 4 slabs and on one device: fully
+    periodic cut along x; no-slip walls on z cut along x; no-slip/free-slip
+    walls on z cut along y. Velocity and pressure agree to 1e-12 of their
+    scale (module doc), every grid leaf stays in 4 slabs of n/4 planes, and
+    the compiled step communicates (halo collective-permutes plus the
+    gathers or all-to-alls of the spectral solve)."""
+    proc = _run(COMMON + FLUID)
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    assert "OK" in proc.stdout
+
+
+def test_sharded_coupled_step_matches_one_device():
+    """Four free spheres (D/dx = 6, rho_p/rho = 2.5) in a 32 x 24 x 16 box
+    between no-slip walls, with wall and pair contacts, friction and
+    lubrication: 3 coupled steps (20 DEM substeps each) on 4 slabs with the
+    particles split one a device, and on one device. Fluid velocity and
+    pressure, particle displacement, velocity, angular velocity and the
+    hydrodynamic force agree to 1e-12 of their scale (omega: of U / R); the compiled step
+    exchanges halos and all-reduces (the per-particle force integrals are
+    summed over the slabs)."""
+    proc = _run(COMMON + COUPLED)
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    assert "OK" in proc.stdout
