@@ -220,8 +220,23 @@ def sharded_step(
 # --- communication read from the compiled HLO --------------------------------
 
 COLLECTIVES = ("all-gather", "all-reduce", "all-to-all", "collective-permute", "reduce-scatter")
-_BYTES = {"f16": 2, "bf16": 2, "f32": 4, "f64": 8, "c64": 8, "c128": 16, "s32": 4, "u32": 4,
-          "s64": 8, "u64": 8, "pred": 1, "s8": 1, "u8": 1, "s16": 2, "u16": 2}
+_BYTES = {
+    "f16": 2,
+    "bf16": 2,
+    "f32": 4,
+    "f64": 8,
+    "c64": 8,
+    "c128": 16,
+    "s32": 4,
+    "u32": 4,
+    "s64": 8,
+    "u64": 8,
+    "pred": 1,
+    "s8": 1,
+    "u8": 1,
+    "s16": 2,
+    "u16": 2,
+}
 _OP = re.compile(
     r"=\s*(?P<type>\([^=]*?\)|\S+)\s+(?P<op>" + "|".join(COLLECTIVES) + r")(?:-start)?\("
 )

@@ -19,6 +19,10 @@ Sci. Comput. 34, C192, for the pencil generalisation):
    moving ``(P-1)/P`` of the complex spectrum out of each device);
 3. the FFT along ``a``, now local; the eigenvalue division is pointwise.
 
+The local stages run under ``jax.shard_map``: XLA gathers an FFT's operand
+whole even when only an unsharded dimension is transformed (measured in the
+compiled HLO, jax 0.10.2), so constraints alone do not keep them local.
+
 The inverse runs the same steps backwards (a second all-to-all), so a solve
 moves ``2 (P-1)/P`` spectra per device instead of gathering ``(P-1)/P`` of
 the field for each transform and repeating the whole transform on every
@@ -88,10 +92,9 @@ class SlabSpectralSolver(SpectralSolver):
                 f"{axis} and {last} whose length is a multiple of the {p} devices"
             )
         if grid.shape[axis] % p:
-            raise ValueError(
-                f"grid.shape[{axis}] = {grid.shape[axis]}; allowed: multiples of {p}"
-            )
+            raise ValueError(f"grid.shape[{axis}] = {grid.shape[axis]}; allowed: multiples of {p}")
         self.axis = axis
+        self._mesh = mesh
         self.spectral_axis = cands[0]
         self._last = last
         self._others = tuple(c for c in per[:-1] if c != axis)
@@ -109,23 +112,37 @@ class SlabSpectralSolver(SpectralSolver):
                 x = jnp.moveaxis(jnp.tensordot(m, x, axes=(1, a)), 0, a)
         return x
 
+    def _local(self, fn, spec: NamedSharding):
+        """``fn`` on each device's own slab (``jax.shard_map``): XLA's
+        partitioner gathers an FFT's operand whole even when the transformed
+        dimension is not the sharded one, so the local stages are run
+        per device explicitly."""
+        return jax.shard_map(
+            fn, mesh=self._mesh, in_specs=(spec.spec,), out_specs=spec.spec, check_vma=False
+        )
+
+    def _forward_local(self, x):
+        x = jnp.fft.rfft(self._wall(x, inverse=False), axis=self._last)
+        return jnp.fft.fftn(x, axes=self._others) if self._others else x
+
+    def _inverse_local(self, X, dtype):
+        if self._others:
+            X = jnp.fft.ifftn(X, axes=self._others)
+        X = jnp.fft.irfft(X, n=self.grid.shape[self._last], axis=self._last)
+        return self._wall(X.astype(dtype), inverse=True)
+
     def forward(self, x):
         wsc = jax.lax.with_sharding_constraint
-        x = self._wall(wsc(x, self._phys), inverse=False)
-        x = jnp.fft.rfft(x, axis=self._last)
-        if self._others:
-            x = jnp.fft.fftn(x, axes=self._others)
+        x = self._local(self._forward_local, self._phys)(wsc(x, self._phys))
         x = wsc(x, self._spectral)  # the transpose: one all-to-all
-        return wsc(jnp.fft.fft(x, axis=self.axis), self._spectral)
+        return self._local(lambda y: jnp.fft.fft(y, axis=self.axis), self._spectral)(x)
 
     def inverse(self, X, dtype):
         wsc = jax.lax.with_sharding_constraint
-        X = jnp.fft.ifft(wsc(X, self._spectral), axis=self.axis)
+        X = wsc(X, self._spectral)
+        X = self._local(lambda y: jnp.fft.ifft(y, axis=self.axis), self._spectral)(X)
         X = wsc(X, self._phys)  # the transpose back
-        if self._others:
-            X = jnp.fft.ifftn(X, axes=self._others)
-        X = jnp.fft.irfft(X, n=self.grid.shape[self._last], axis=self._last).astype(dtype)
-        return wsc(self._wall(X, inverse=True), self._phys)
+        return self._local(lambda y: self._inverse_local(y, dtype), self._phys)(X)
 
 
 def slab_solvers(pressure=None, helmholtz=None, *, mesh, axis: int = 0):

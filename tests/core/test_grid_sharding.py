@@ -9,10 +9,14 @@ Tolerance: the partitioned program performs the same floating-point
 operations as the one-device program except that reductions over the grid
 (the pressure's mean, the IBM force and torque integrals, FFT butterflies
 regrouped around the gathers) are summed per slab and then across slabs, a
-different association; a few steps of an O(1)-conditioned update amplify that
-round-off (1e-16 relative) by at most a few hundred, so 1e-12 relative to each
-field's scale (its max abs) is a bound with a margin of ~100 on what was
-measured (up to 1e-14). The angular velocity is compared on the scale
+different association: velocities then differ by a few ulps (measured 1e-15
+of their scale). The pressure is the projection's correction, computed from
+the divergence of a nearly divergence-free ``u*``: its terms ``~U/h`` cancel
+to ``|div u*|``, by a factor ``U / (h |div u*|)`` ~ 250 in the random fields
+of the fluid check, which multiplies the round-off of the pressure relative to
+its own scale (measured 1e-13 there, 5e-16 in the coupled check). 1e-12 of
+each field's scale (its max abs) bounds both with a margin of 10 at least.
+The angular velocity is compared on the scale
 ``U / R`` (the largest particle speed over the radius, the rotation whose
 surface speed matches the translation): the spheres' torques nearly cancel,
 so ``max|omega|`` is 1e-4 of that scale and its own max would amplify the
@@ -24,8 +28,6 @@ import pathlib
 import subprocess
 import sys
 import textwrap
-
-import pytest
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
 
@@ -70,6 +72,40 @@ COMMON = textwrap.dedent(
     """
 )
 
+SLAB = textwrap.dedent(
+    """
+    from ibmdem_jax.core.slab_spectral import slab_solvers
+    from ibmdem_jax.fluid import StaggeredGrid
+    from ibmdem_jax.fluid.poisson import HelmholtzSolver, PressureSolver, project
+
+    rng = np.random.default_rng(1)
+    for bc in ((("periodic",) * 2,) * 3,
+               (("periodic",) * 2, ("periodic",) * 2, ("no-slip", "free-slip"))):
+        grid = StaggeredGrid((32, 32, 16), (1.0, 1.0, 0.5), bc)
+        u = tuple(jnp.asarray(rng.standard_normal(grid.shape)) * grid.boundary_mask(a, jnp.float64)
+                  for a in range(3))
+        ps0, hs0 = PressureSolver(grid), HelmholtzSolver(grid)
+        ps, hs = slab_solvers(PressureSolver(grid), HelmholtzSolver(grid), mesh=MESH, axis=0)
+
+        def both(ps, hs):
+            return lambda u: (project(u, grid, ps), hs.solve(u, 0.3))
+
+        ref = jax.jit(both(ps0, hs0))(u)
+        placed = gs.shard_tree(u, MESH, grid.shape)
+        compiled = jax.jit(both(ps, hs)).lower(placed).compile()
+        got = compiled(placed)
+        leaves = jax.tree_util.tree_leaves
+        errs = [rel(a, b) for a, b in zip(leaves(got), leaves(ref))]
+        assert max(errs) < 1e-12, errs
+        for x in jax.tree_util.tree_leaves(got):
+            check_slabs(x, grid.shape, 0)
+        coll = gs.collectives(compiled.as_text(), 4)
+        # 1 pressure + 3 Helmholtz solves, two transposes each; nothing gathered
+        assert coll["count"].get("all-to-all") == 8 and "all-gather" not in coll["count"], coll
+        print("slab", bc[2][0], max(errs), coll["count"])
+    """
+)
+
 FLUID = textwrap.dedent(
     """
     from ibmdem_jax.fluid import FluidParams, StaggeredGrid, navier_stokes
@@ -85,8 +121,8 @@ FLUID = textwrap.dedent(
         grid = StaggeredGrid((n, n, n), (1e-2,) * 3, bc)
         init, step = navier_stokes(grid, 2e-4, diffusion="crank_nicolson", time_scheme="ab2",
                                    body_force=True)
-        u0 = tuple(jnp.asarray(0.01 * rng.standard_normal(grid.shape)) * grid.boundary_mask(a, jnp.float64)
-                   for a in range(3))
+        u0 = tuple(0.01 * jnp.asarray(rng.standard_normal(grid.shape))
+                   * grid.boundary_mask(a, jnp.float64) for a in range(3))
         prm = FluidParams(jnp.asarray(1000.0), jnp.asarray(1e-3), jnp.asarray([0.1, 0.0, 0.0]))
         s1, s4, coll = run_both(step, init(u0), prm, 4, axis=axis)
         errs = [rel(a, b) for a, b in zip(s4.u + (s4.p,), s1.u + (s1.p,))]
@@ -140,7 +176,8 @@ COUPLED = textwrap.dedent(
         "pos": rel(p4.pos - sim.state.particles.pos, p1.pos - sim.state.particles.pos),
         "vel": rel(p4.vel, p1.vel),
         # omega on the scale U / R (module doc): the torques nearly cancel here
-        "omega": float(jnp.max(jnp.abs(p4.omega - p1.omega))) * 3 * h / float(jnp.max(jnp.abs(p1.vel))),
+        "omega": float(jnp.max(jnp.abs(p4.omega - p1.omega)))
+        * 3 * h / float(jnp.max(jnp.abs(p1.vel))),
         "force": rel(s4.force, s1.force),
     }
     assert max(errs.values()) < 1e-12, errs
@@ -176,8 +213,14 @@ def test_sharded_fluid_step_matches_one_device():
     walls on z cut along y. Velocity and pressure agree to 1e-12 of their
     scale (module doc), every grid leaf stays in 4 slabs of n/4 planes, and
     the compiled step communicates (halo collective-permutes plus the
-    gathers or all-to-alls of the spectral solve)."""
-    proc = _run(COMMON + FLUID)
+    gathers or all-to-alls of the spectral solve).
+
+    The slab spectral solver (``core.slab_spectral``; grid 32 x 32 x 16,
+    periodic and walled on z): the projection and the Helmholtz solves equal
+    the one-device ``SpectralSolver`` ones to 1e-12 of their scale, stay in
+    slabs, and communicate by all-to-all transposes only (two a solve, no
+    all-gather)."""
+    proc = _run(COMMON + FLUID + SLAB)
     assert proc.returncode == 0, proc.stderr[-4000:]
     assert "OK" in proc.stdout
 
