@@ -103,6 +103,20 @@ SLAB = textwrap.dedent(
         # 1 pressure + 3 Helmholtz solves, two transposes each; nothing gathered
         assert coll["count"].get("all-to-all") == 8 and "all-gather" not in coll["count"], coll
         print("slab", bc[2][0], max(errs), coll["count"])
+
+    # bad layouts are refused, naming the field and the allowed values
+    import pytest
+
+    grid = StaggeredGrid((30, 32, 16), (1.0,) * 3, (("periodic",) * 2,) * 3)
+    with pytest.raises(ValueError, match="grid.shape.0. = 30"):
+        gs.tree_shardings(jnp.zeros(grid.shape), MESH, grid.shape)
+    with pytest.raises(ValueError, match="particles = 'spread'"):
+        gs.tree_shardings(jnp.zeros((32, 32)), MESH, (32, 32), particles="spread")
+    from ibmdem_jax.core.slab_spectral import SlabSpectralSolver
+
+    grid = StaggeredGrid((32, 32, 16), (1.0,) * 3, (("periodic",) * 2,) * 3)
+    with pytest.raises(ValueError, match="axis = 2"):
+        SlabSpectralSolver(grid, None, MESH, axis=2)  # the rfft axis
     """
 )
 
@@ -237,3 +251,33 @@ def test_sharded_coupled_step_matches_one_device():
     proc = _run(COMMON + COUPLED)
     assert proc.returncode == 0, proc.stderr[-4000:]
     assert "OK" in proc.stdout
+
+
+HLO = """
+  %cp = f32[1,64,64]{2,1,0} collective-permute(f32[1,64,64]{2,1,0} %a), channel_id=1
+  %ag = f64[32,32,32]{2,1,0} all-gather(f64[8,32,32]{2,1,0} %b), dimensions={0}
+  %a2a = (c64[8,1,8,17]{3,2,1,0}, c64[8,1,8,17]{3,2,1,0}) all-to-all(%c, %d), dimensions={1}
+  %ar = f32[4]{0} all-reduce(f32[4]{0} %e), to_apply=%sum
+  %x = f32[4]{0} add(f32[4]{0} %ar, f32[4]{0} %ar)
+"""
+
+
+def test_collective_bytes_follow_the_per_device_formulas():
+    """The HLO reader on a hand-written module of 4 devices: a halo plane of
+    64^2 float32 (16384 B received), a gathered 32^3 float64 grid (3/4 of
+    262144 B), a two-block all-to-all of complex64 (3/4 of 2 x 8704 B) and a
+    4-float all-reduce (2 x 3/4 of 16 B); the add is not a collective."""
+    from ibmdem_jax.core.grid_sharding import collectives
+
+    c = collectives(HLO, 4)
+    assert c["count"] == {
+        "collective-permute": 1,
+        "all-gather": 1,
+        "all-to-all": 1,
+        "all-reduce": 1,
+    }
+    assert c["bytes"]["collective-permute"] == 64 * 64 * 4
+    assert c["bytes"]["all-gather"] == 0.75 * 32**3 * 8
+    assert c["bytes"]["all-to-all"] == 0.75 * 2 * 8 * 8 * 17 * 8
+    assert c["bytes"]["all-reduce"] == 1.5 * 16
+    assert c["total_bytes"] == sum(c["bytes"].values())

@@ -1,0 +1,265 @@
+"""One fluid run split across devices: time and communication of a slab decomposition.
+
+    python benchmarks/sharding.py [--quick] [--n 64] [--devices 1,2,4] [--json FILE]
+
+For each device count ``P`` a fresh interpreter with
+``XLA_FLAGS=--xla_force_host_platform_device_count=P`` (virtual CPU devices)
+places a 3D ``n^3`` state in ``P`` slabs along x (``core.grid_sharding``) and
+compiles, float32:
+
+- ``step_auto``: the Navier-Stokes step of the coupled runs (AB2,
+  Crank-Nicolson, central advection; 1 pressure + 3 Helmholtz solves) as the
+  fluid package builds it, partitioned by XLA (``sharded_step``);
+- ``step_slab``: the same step with its spectral solvers built as
+  ``core.slab_spectral.SlabSpectralSolver`` (the factory is swapped while the
+  step is built: the hook the fluid package does not have yet);
+- ``projection_{auto,slab}`` and ``helmholtz_{auto,slab}``: the pressure
+  projection and the three Helmholtz solves alone.
+
+Each is timed (median of interleaved repeats, ``benchmarks.common``) and its
+compiled HLO's collectives are counted with the bytes a device receives per
+call (``grid_sharding.collectives``). The virtual devices share the machine's
+cores, so the times show the partitioning's overhead, not a speed-up.
+
+Communication model (bytes a device receives per call, ``b`` bytes a real
+number, ``P`` devices, slabs along x of an ``n^3`` grid), for an ideal slab
+decomposition: a halo exchange of ghost width ``g`` brings ``2 g n^2 b``
+(both neighbours) per component per stencil pass, a one-sided shift ``g n^2
+b``; a transpose of the complex spectrum (``n^2 (n/2+1)`` values, ``2b``
+bytes each) moves ``(P-1)/P`` of a device's block, ``(P-1)/P^2 n^2 (n/2+1) 2b``.
+Per call: projection = 2 one-sided shifts (``div``: u_x from below, ``grad``:
+phi from above) + 2 transposes; Helmholtz = 6 transposes; the step =
+projection + Helmholtz + the stencils (advection: 3 components, the
+Crank-Nicolson right side's Laplacian: 3 components, ``g = 1`` both sides).
+``model_bytes`` is that number; ``hlo_bytes`` what the compiled HLO moves.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import subprocess
+import sys
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from benchmarks.common import RESULTS, machine, time_interleaved, write_json  # noqa: E402
+
+VARIANTS = (
+    "step_auto",
+    "step_slab",
+    "projection_auto",
+    "projection_slab",
+    "helmholtz_auto",
+    "helmholtz_slab",
+)
+
+
+def model_bytes(variant: str, n: int, p: int, itemsize: int = 4) -> float:
+    """Bytes a device receives per call in an ideal slab decomposition (module doc)."""
+    if p == 1:
+        return 0.0
+    plane = n * n * itemsize
+    transpose = (p - 1) / p**2 * n * n * (n // 2 + 1) * 2 * itemsize
+    proj = 2 * plane + 2 * transpose
+    helm = 6 * transpose
+    kind = variant.rsplit("_", 1)[0]
+    if kind == "projection":
+        return proj
+    if kind == "helmholtz":
+        return helm
+    return proj + helm + 6 * 2 * plane
+
+
+def _worker(n: int, repeats: int) -> dict:
+    """One device count (this interpreter's devices): build, count, time."""
+    from unittest import mock
+
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    from ibmdem_jax.core import grid_sharding as gs
+    from ibmdem_jax.core.slab_spectral import SlabSpectralSolver, slab_solvers
+    from ibmdem_jax.fluid import FluidParams, StaggeredGrid, navier_stokes, poisson
+    from ibmdem_jax.fluid.poisson import HelmholtzSolver, PressureSolver, project
+
+    p = jax.device_count()
+    mesh = gs.grid_mesh()
+    grid = StaggeredGrid((n, n, n), (1.0,) * 3, (("periodic",) * 2,) * 3)
+    dt, f32 = 1e-3, jnp.float32
+    rng = np.random.default_rng(0)
+    u0 = tuple(jnp.asarray(rng.standard_normal(grid.shape), f32) for _ in range(3))
+    prm = FluidParams(f32(1.0), f32(1e-3), jnp.zeros(3, f32))
+
+    def slab_factory(g, role, force_kind=None):
+        return SlabSpectralSolver(g, role, mesh, 0, force_kind)
+
+    init, step_auto = navier_stokes(grid, dt, diffusion="crank_nicolson")
+    with mock.patch.object(poisson, "SpectralSolver", slab_factory):
+        _, step_slab = navier_stokes(grid, dt, diffusion="crank_nicolson")
+    state = gs.shard_fluid(init(u0), mesh)
+    prm_r = gs.replicate(prm, mesh)
+    u_sh = gs.shard_tree(u0, mesh, grid.shape)
+    ps_slab, hs_slab = slab_solvers(PressureSolver(grid), HelmholtzSolver(grid), mesh=mesh)
+    ps_auto, hs_auto = PressureSolver(grid), HelmholtzSolver(grid)
+
+    def stepper(step):
+        jitted = gs.sharded_step(step, mesh, state, prm)
+        return jitted.lower(state, prm_r).compile(), (lambda s: jitted(s, prm_r)), state
+
+    def solve(ps=None, hs=None):
+        fn = (lambda u: project(u, grid, ps)) if ps is not None else (lambda u: hs.solve(u, 0.1))
+        jitted = jax.jit(fn)
+        return jitted.lower(u_sh).compile(), jitted, u_sh
+
+    built = {
+        "step_auto": stepper(step_auto),
+        "step_slab": stepper(step_slab),
+        "projection_auto": solve(ps=ps_auto),
+        "projection_slab": solve(ps=ps_slab),
+        "helmholtz_auto": solve(hs=hs_auto),
+        "helmholtz_slab": solve(hs=hs_slab),
+    }
+    field = n**3 * 4
+    out = {"devices": p, "n": n, "field_bytes": field, "variants": {}}
+    for name, (compiled, _, _) in built.items():
+        c = gs.collectives(compiled.as_text(), p)
+        gathers = [b for op, _, b in c["largest"] if op == "all-gather"]
+        out["variants"][name] = {
+            "count": c["count"],
+            "bytes": c["bytes"],
+            "hlo_bytes": c["total_bytes"],
+            "model_bytes": model_bytes(name, n, p),
+            "gathered_fields": c["bytes"].get("all-gather", 0.0) / (field * (p - 1) / p)
+            if p > 1
+            else 0.0,
+            "largest_gather_bytes": max(gathers) if gathers else 0.0,
+        }
+    times = time_interleaved({k: (v[1], v[2]) for k, v in built.items()}, repeats=repeats)
+    for name, t in times.items():
+        out["variants"][name].update(median_s=t["median_s"], compile_s=t["compile_s"])
+    out["machine"] = machine()
+    return out
+
+
+def _run_worker(p: int, n: int, repeats: int) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(REPO), JAX_PLATFORMS="cpu")
+    env["XLA_FLAGS"] = f"--xla_force_host_platform_device_count={p}"
+    code = (
+        "import json, sys; from benchmarks.sharding import _worker; "
+        f"print('RESULT ' + json.dumps(_worker({n}, {repeats})))"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=900
+    )
+    if proc.returncode != 0:
+        raise RuntimeError(f"worker with {p} devices failed:\n{proc.stderr[-3000:]}")
+    line = [x for x in proc.stdout.splitlines() if x.startswith("RESULT ")][-1]
+    return json.loads(line[len("RESULT ") :])
+
+
+def summary_rows(results: dict) -> list[dict]:
+    """Flat rows ``case, metric, value, target, met`` (``target``/``met`` None
+    for numbers without a target)."""
+    rows = []
+    base = {r["n"]: r for r in results["runs"] if r["devices"] == 1}
+    for r in results["runs"]:
+        case = f"n={r['n']} P={r['devices']}"
+        one = base.get(r["n"])
+        for name, v in r["variants"].items():
+            rows.append(
+                dict(
+                    case=case, metric=f"{name}_median_s", value=v["median_s"], target=None, met=None
+                )
+            )
+            if one is not None and r["devices"] > 1:
+                ratio = v["median_s"] / one["variants"][name]["median_s"]
+                rows.append(
+                    dict(
+                        case=case,
+                        metric=f"{name}_time_vs_1_device",
+                        value=ratio,
+                        target=None,
+                        met=None,
+                    )
+                )
+            if r["devices"] == 1:
+                continue
+            rows.append(
+                dict(
+                    case=case,
+                    metric=f"{name}_hlo_bytes_per_device",
+                    value=v["hlo_bytes"],
+                    target=None,
+                    met=None,
+                )
+            )
+            rows.append(
+                dict(
+                    case=case,
+                    metric=f"{name}_model_bytes_per_device",
+                    value=v["model_bytes"],
+                    target=None,
+                    met=None,
+                )
+            )
+            if name.endswith("_slab") and not name.startswith("step"):
+                ratio = v["hlo_bytes"] / v["model_bytes"]
+                rows.append(
+                    dict(
+                        case=case,
+                        metric=f"{name}_hlo_over_model",
+                        value=ratio,
+                        target="1 +- 0.05",
+                        met=abs(ratio - 1) <= 0.05,
+                    )
+                )
+            rows.append(
+                dict(
+                    case=case,
+                    metric=f"{name}_gathered_fields",
+                    value=v["gathered_fields"],
+                    target=0,
+                    met=v["gathered_fields"] < 1e-9,
+                )
+            )
+    return rows
+
+
+def main(argv: list[str]) -> dict:
+    ap = argparse.ArgumentParser(prog="benchmarks/sharding.py")
+    ap.add_argument("--quick", action="store_true", help="n = 32, devices 1 and 4")
+    ap.add_argument("--n", type=int, default=None)
+    ap.add_argument("--devices", default=None, help="comma-separated device counts")
+    ap.add_argument("--repeats", type=int, default=None)
+    ap.add_argument("--json", default=str(RESULTS / "sharding.json"))
+    args = ap.parse_args(argv)
+    n = args.n or (32 if args.quick else 64)
+    devices = [int(x) for x in (args.devices or ("1,4" if args.quick else "1,2,4")).split(",")]
+    repeats = args.repeats or (3 if args.quick else 5)
+    results = {"machine": machine(), "dtype": "float32", "slab_axis": 0, "runs": []}
+    for p in devices:
+        results["runs"].append(_run_worker(p, n, repeats))
+    results["rows"] = summary_rows(results)
+    print(
+        f"{'case':>12s} {'variant':>16s} {'ms':>9s} {'hlo MB':>8s} {'model MB':>9s} "
+        f"{'gathered':>8s}  collectives"
+    )
+    for r in results["runs"]:
+        for name, v in r["variants"].items():
+            print(
+                f"n={r['n']} P={r['devices']:<4d} {name:>16s} {1e3 * v['median_s']:9.2f} "
+                f"{v['hlo_bytes'] / 1e6:8.3f} {v['model_bytes'] / 1e6:9.3f} "
+                f"{v['gathered_fields']:8.2f}  {v['count']}"
+            )
+    path = write_json(results, args.json)
+    print(f"wrote {path}")
+    return results
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
