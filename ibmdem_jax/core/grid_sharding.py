@@ -238,19 +238,33 @@ _BYTES = {
     "u16": 2,
 }
 _OP = re.compile(
-    r"=\s*(?P<type>\([^=]*?\)|\S+)\s+(?P<op>" + "|".join(COLLECTIVES) + r")(?:-start)?\("
+    r"=\s*(?P<type>\([^=]*?\)|\S+)\s+(?P<op>" + "|".join(COLLECTIVES) + r")(?P<start>-start)?\("
 )
 _SHAPE = re.compile(r"\b([a-z]+\d*)\[([\d,]*)\]")
 
 
-def _shape_bytes(text: str) -> int:
-    total = 0
+def _shapes(text: str, arrays_only: bool = False) -> list[int]:
+    """Bytes of each shape in an HLO result type (a tuple gives several);
+    ``arrays_only`` drops the scalars (the async forms' contexts)."""
+    out = []
     for dtype, dims in _SHAPE.findall(text):
-        if dtype not in _BYTES:
-            continue
-        size = math.prod(int(d) for d in dims.split(",") if d) if dims else 1
-        total += size * _BYTES[dtype]
-    return total
+        if dtype in _BYTES and (dims or not arrays_only):
+            size = math.prod(int(d) for d in dims.split(",") if d) if dims else 1
+            out.append(size * _BYTES[dtype])
+    return out
+
+
+def _shape_bytes(text: str) -> int:
+    return sum(_shapes(text))
+
+
+def _result_bytes(typ: str, started: bool) -> int:
+    """Bytes of a collective's result. The asynchronous ``*-start`` forms (GPU)
+    return ``(operands, results[, scalar contexts])``: only the results count."""
+    if not started or not typ.startswith("("):
+        return _shape_bytes(typ)
+    sizes = _shapes(typ, arrays_only=True)
+    return sum(sizes[len(sizes) // 2 :])
 
 
 def collectives(hlo_text: str, n_devices: int) -> dict:
@@ -264,7 +278,9 @@ def collectives(hlo_text: str, n_devices: int) -> dict:
     own block); ``all-reduce`` ``2 S (P-1)/P`` (ring reduce-scatter plus
     all-gather); ``reduce-scatter`` ``S (P-1)`` (its block from each other
     device). Each op is counted once as written: an op inside a loop body
-    (the DEM substeps' scan) counts once, not once per iteration.
+    (the DEM substeps' scan) counts once, not once per iteration. The
+    asynchronous ``*-start`` forms count once, by their results; their
+    ``*-done`` halves are not counted.
 
     Returns:
         ``{'count': {op: n}, 'bytes': {op: bytes}, 'total_bytes': bytes,
@@ -281,7 +297,7 @@ def collectives(hlo_text: str, n_devices: int) -> dict:
     count, nbytes, ops = Counter(), Counter(), []
     for m in _OP.finditer(hlo_text):
         op, typ = m.group("op"), m.group("type")
-        b = _shape_bytes(typ) * factor[op]
+        b = _result_bytes(typ, bool(m.group("start"))) * factor[op]
         count[op] += 1
         nbytes[op] += b
         ops.append((op, typ, b))

@@ -104,6 +104,18 @@ SLAB = textwrap.dedent(
         assert coll["count"].get("all-to-all") == 8 and "all-gather" not in coll["count"], coll
         print("slab", bc[2][0], max(errs), coll["count"])
 
+    # the placement rules: grid leaves (trailing axes too) cut along the axis;
+    # particle leaves split when the devices divide N, else replicated
+    PS = jax.sharding.PartitionSpec
+    g3 = (32, 32, 16)
+    spec = gs.leaf_sharding(jnp.zeros(g3 + (2,)), MESH, g3, axis=1).spec
+    assert spec == PS(None, "x", None, None), spec
+    assert gs.leaf_sharding(jnp.zeros((8, 3)), MESH, g3, n_particles=8).spec == PS("x")
+    assert gs.leaf_sharding(jnp.zeros((6, 3)), MESH, g3, n_particles=6).spec == PS()
+    kw = dict(n_particles=8, particles="replicate")
+    assert gs.leaf_sharding(jnp.zeros((8, 3)), MESH, g3, **kw).spec == PS()
+    assert gs.leaf_sharding(jnp.zeros(()), MESH, g3).spec == PS()
+
     # bad layouts are refused, naming the field and the allowed values
     import pytest
 
@@ -259,6 +271,9 @@ HLO = """
   %a2a = (c64[8,1,8,17]{3,2,1,0}, c64[8,1,8,17]{3,2,1,0}) all-to-all(%c, %d), dimensions={1}
   %ar = f32[4]{0} all-reduce(f32[4]{0} %e), to_apply=%sum
   %x = f32[4]{0} add(f32[4]{0} %ar, f32[4]{0} %ar)
+  %ags = (f32[2,8]{1,0}, f32[8,8]{1,0}) all-gather-start(f32[2,8]{1,0} %y), dimensions={0}
+  %agd = f32[8,8]{1,0} all-gather-done((f32[2,8]{1,0}, f32[8,8]{1,0}) %ags)
+  %cps = (f32[64]{0}, f32[64]{0}, u32[], u32[]) collective-permute-start(f32[64]{0} %z)
 """
 
 
@@ -266,18 +281,21 @@ def test_collective_bytes_follow_the_per_device_formulas():
     """The HLO reader on a hand-written module of 4 devices: a halo plane of
     64^2 float32 (16384 B received), a gathered 32^3 float64 grid (3/4 of
     262144 B), a two-block all-to-all of complex64 (3/4 of 2 x 8704 B) and a
-    4-float all-reduce (2 x 3/4 of 16 B); the add is not a collective."""
+    4-float all-reduce (2 x 3/4 of 16 B); the add is not a collective. The
+    asynchronous forms (GPU) count by their results: an all-gather-start
+    to 8 x 8 float32 (3/4 of 256 B) and a collective-permute-start of 64
+    float32 (256 B), their scalar contexts and the done halves left out."""
     from ibmdem_jax.core.grid_sharding import collectives
 
     c = collectives(HLO, 4)
     assert c["count"] == {
-        "collective-permute": 1,
-        "all-gather": 1,
+        "collective-permute": 2,
+        "all-gather": 2,
         "all-to-all": 1,
         "all-reduce": 1,
     }
-    assert c["bytes"]["collective-permute"] == 64 * 64 * 4
-    assert c["bytes"]["all-gather"] == 0.75 * 32**3 * 8
+    assert c["bytes"]["collective-permute"] == 64 * 64 * 4 + 256
+    assert c["bytes"]["all-gather"] == 0.75 * 32**3 * 8 + 0.75 * 256
     assert c["bytes"]["all-to-all"] == 0.75 * 2 * 8 * 8 * 17 * 8
     assert c["bytes"]["all-reduce"] == 1.5 * 16
     assert c["total_bytes"] == sum(c["bytes"].values())
