@@ -13,10 +13,13 @@ compiles, float32:
 - ``step_slab``: the same step with its spectral solvers built as
   ``core.slab_spectral.SlabSpectralSolver`` (the factory is swapped while the
   step is built: the hook the fluid package does not have yet);
+- ``step_halo``: in addition, the advection and Laplacian stencils run per
+  slab with one halo exchange (``core.halo.halo_map``; the operators are
+  swapped while the step is traced: the second missing hook);
 - ``projection_{auto,slab}`` and ``helmholtz_{auto,slab}``: the pressure
   projection and the three Helmholtz solves alone.
 
-Each is timed (median of interleaved repeats, ``benchmarks.common``) and its
+Each is timed (median of repeats of the compiled call, taken in turns) and its
 compiled HLO's collectives are counted with the bytes a device receives per
 call (``grid_sharding.collectives``). The virtual devices share the machine's
 cores, so the times show the partitioning's overhead, not a speed-up.
@@ -29,24 +32,28 @@ b``; a transpose of the complex spectrum (``n^2 (n/2+1)`` values, ``2b``
 bytes each) moves ``(P-1)/P`` of a device's block, ``(P-1)/P^2 n^2 (n/2+1) 2b``.
 Per call: projection = 2 one-sided shifts (``div``: u_x from below, ``grad``:
 phi from above) + 2 transposes; Helmholtz = 6 transposes; the step =
-projection + Helmholtz + the stencils (advection: 3 components, the
-Crank-Nicolson right side's Laplacian: 3 components, ``g = 1`` both sides).
+projection + Helmholtz + one exchange of ``g = 1`` planes on both sides per
+velocity component (the advection and the Crank-Nicolson right side's
+Laplacian read the same ``u``; XLA merges their identical exchanges).
 ``model_bytes`` is that number; ``hlo_bytes`` what the compiled HLO moves.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import pathlib
+import statistics
 import subprocess
 import sys
+import time
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from benchmarks.common import RESULTS, machine, time_interleaved, write_json  # noqa: E402
+from benchmarks.common import RESULTS, machine, write_json  # noqa: E402
 
 VARIANTS = (
     "step_auto",
@@ -71,7 +78,23 @@ def model_bytes(variant: str, n: int, p: int, itemsize: int = 4) -> float:
         return proj
     if kind == "helmholtz":
         return helm
-    return proj + helm + 6 * 2 * plane
+    return proj + helm + 3 * 2 * plane
+
+
+def _time_in_turns(calls: dict, repeats: int) -> dict:
+    """Median wall time [s] of each compiled ``call()``, the repeats taken in
+    turns over all of them (a change of the machine's load hits each alike)."""
+    import jax
+
+    times = {k: [] for k in calls}
+    for fn in calls.values():
+        jax.block_until_ready(fn())  # warm-up
+    for _ in range(repeats):
+        for k, fn in calls.items():
+            t0 = time.perf_counter()
+            jax.block_until_ready(fn())
+            times[k].append(time.perf_counter() - t0)
+    return {k: statistics.median(v) for k, v in times.items()}
 
 
 def _worker(n: int, repeats: int) -> dict:
@@ -83,8 +106,10 @@ def _worker(n: int, repeats: int) -> dict:
     import numpy as np
 
     from ibmdem_jax.core import grid_sharding as gs
+    from ibmdem_jax.core.halo import halo_map
     from ibmdem_jax.core.slab_spectral import SlabSpectralSolver, slab_solvers
-    from ibmdem_jax.fluid import FluidParams, StaggeredGrid, navier_stokes, poisson
+    from ibmdem_jax.fluid import FluidParams, StaggeredGrid, navier_stokes, poisson, stepper
+    from ibmdem_jax.fluid.operators import advection, laplacian
     from ibmdem_jax.fluid.poisson import HelmholtzSolver, PressureSolver, project
 
     p = jax.device_count()
@@ -98,6 +123,12 @@ def _worker(n: int, repeats: int) -> dict:
     def slab_factory(g, role, force_kind=None):
         return SlabSpectralSolver(g, role, mesh, 0, force_kind)
 
+    adv = halo_map(lambda u, g: advection(u, g, "central"), grid, mesh)
+    lap = halo_map(laplacian, grid, mesh)
+    halo_ops = (
+        mock.patch.object(stepper, "advection", lambda u, g, scheme="central": adv(u)),
+        mock.patch.object(stepper, "laplacian", lambda u, g: lap(u)),
+    )
     init, step_auto = navier_stokes(grid, dt, diffusion="crank_nicolson")
     with mock.patch.object(poisson, "SpectralSolver", slab_factory):
         _, step_slab = navier_stokes(grid, dt, diffusion="crank_nicolson")
@@ -107,18 +138,24 @@ def _worker(n: int, repeats: int) -> dict:
     ps_slab, hs_slab = slab_solvers(PressureSolver(grid), HelmholtzSolver(grid), mesh=mesh)
     ps_auto, hs_auto = PressureSolver(grid), HelmholtzSolver(grid)
 
-    def stepper(step):
+    def stepper_of(step, patches=()):
         jitted = gs.sharded_step(step, mesh, state, prm)
-        return jitted.lower(state, prm_r).compile(), (lambda s: jitted(s, prm_r)), state
+        with contextlib.ExitStack() as stack:
+            for patch in patches:  # the operators are looked up while tracing
+                stack.enter_context(patch)
+            compiled = jitted.lower(state, prm_r).compile()
+        return compiled, lambda: compiled(state, prm_r)
 
     def solve(ps=None, hs=None):
         fn = (lambda u: project(u, grid, ps)) if ps is not None else (lambda u: hs.solve(u, 0.1))
-        jitted = jax.jit(fn)
-        return jitted.lower(u_sh).compile(), jitted, u_sh
+        compiled = jax.jit(fn).lower(u_sh).compile()
+        return compiled, lambda: compiled(u_sh)
 
     built = {
-        "step_auto": stepper(step_auto),
-        "step_slab": stepper(step_slab),
+        "step_auto": stepper_of(step_auto),
+        "step_slab": stepper_of(step_slab),
+        # a fresh function: jit would reuse step_slab's trace, made unpatched
+        "step_halo": stepper_of(lambda s, q: step_slab(s, q), halo_ops),
         "projection_auto": solve(ps=ps_auto),
         "projection_slab": solve(ps=ps_slab),
         "helmholtz_auto": solve(hs=hs_auto),
@@ -126,7 +163,7 @@ def _worker(n: int, repeats: int) -> dict:
     }
     field = n**3 * 4
     out = {"devices": p, "n": n, "field_bytes": field, "variants": {}}
-    for name, (compiled, _, _) in built.items():
+    for name, (compiled, _) in built.items():
         c = gs.collectives(compiled.as_text(), p)
         gathers = [b for op, _, b in c["largest"] if op == "all-gather"]
         out["variants"][name] = {
@@ -139,9 +176,9 @@ def _worker(n: int, repeats: int) -> dict:
             else 0.0,
             "largest_gather_bytes": max(gathers) if gathers else 0.0,
         }
-    times = time_interleaved({k: (v[1], v[2]) for k, v in built.items()}, repeats=repeats)
+    times = _time_in_turns({k: v[1] for k, v in built.items()}, repeats)
     for name, t in times.items():
-        out["variants"][name].update(median_s=t["median_s"], compile_s=t["compile_s"])
+        out["variants"][name]["median_s"] = t
     out["machine"] = machine()
     return out
 
@@ -207,7 +244,7 @@ def summary_rows(results: dict) -> list[dict]:
                     met=None,
                 )
             )
-            if name.endswith("_slab") and not name.startswith("step"):
+            if name in ("projection_slab", "helmholtz_slab", "step_halo"):
                 ratio = v["hlo_bytes"] / v["model_bytes"]
                 rows.append(
                     dict(

@@ -287,8 +287,9 @@ def collectives(hlo_text: str, n_devices: int) -> dict:
         'largest': [(op, result type, bytes), ...]}`` (the ten largest).
     """
     p = int(n_devices)
+    one = 0.0 if p == 1 else 1.0  # one device: a self-permute moves nothing
     factor = {
-        "collective-permute": 1.0,
+        "collective-permute": one,
         "all-gather": (p - 1) / p,
         "all-to-all": (p - 1) / p,
         "all-reduce": 2 * (p - 1) / p,

@@ -104,6 +104,25 @@ SLAB = textwrap.dedent(
         assert coll["count"].get("all-to-all") == 8 and "all-gather" not in coll["count"], coll
         print("slab", bc[2][0], max(errs), coll["count"])
 
+    # the stencils per slab with one halo exchange: the same numbers, only
+    # 2 planes a component moved (collective-permutes), nothing gathered
+    from ibmdem_jax.core.halo import halo_map
+    from ibmdem_jax.fluid.operators import advection, laplacian
+
+    for name, op, width in (("central", lambda u, g: advection(u, g, "central"), 1),
+                            ("van_leer", lambda u, g: advection(u, g, "van_leer"), 2),
+                            ("laplacian", laplacian, 1)):
+        ref = jax.jit(lambda u: op(u, grid))(u)
+        compiled = jax.jit(halo_map(op, grid, MESH, width=width)).lower(placed).compile()
+        got = compiled(placed)
+        errs = [rel(a, b) for a, b in zip(got, ref)]
+        assert max(errs) < 1e-12, (name, errs)
+        coll = gs.collectives(compiled.as_text(), 4)
+        assert coll["count"] == {"collective-permute": 6}, coll["count"]
+        assert coll["total_bytes"] == 6 * width * 32 * 16 * 8, coll
+        for x in got:
+            check_slabs(x, grid.shape, 0)
+
     # the placement rules: grid leaves (trailing axes too) cut along the axis;
     # particle leaves split when the devices divide N, else replicated
     PS = jax.sharding.PartitionSpec
@@ -245,7 +264,10 @@ def test_sharded_fluid_step_matches_one_device():
     periodic and walled on z): the projection and the Helmholtz solves equal
     the one-device ``SpectralSolver`` ones to 1e-12 of their scale, stay in
     slabs, and communicate by all-to-all transposes only (two a solve, no
-    all-gather)."""
+    all-gather). The advection (central, van Leer) and the Laplacian run per
+    slab with one halo exchange (``core.halo``) equal the global operators to
+    1e-12 (measured: bit for bit) and move exactly 2 x width planes a
+    component."""
     proc = _run(COMMON + FLUID + SLAB)
     assert proc.returncode == 0, proc.stderr[-4000:]
     assert "OK" in proc.stdout
