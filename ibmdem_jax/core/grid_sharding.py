@@ -31,12 +31,14 @@ round-off (``tests/core/test_grid_sharding.py``: 1e-12 relative in float64).
 
 Communication (:func:`collectives`) is read from the compiled HLO of the
 step. ``docs/multi_device_grid.md`` gives the model and the measured bytes;
-in short, XLA partitions the stencils' shifted slices as halo exchanges but
-gathers the whole grid for a gather from a flat index table (the fluid's
-ghost-padded stencil copy) and for a multi-axis FFT that spans the sharded
-axis (it cannot split an FFT along a sharded dimension), so the step as
-written is distributed in memory and in its pointwise work but replicates
-the transforms.
+in short, XLA partitions shifted slices and rolls as halo exchanges but
+gathers the whole field for a gather from a flat index table (the fluid's
+ghost-padded stencil copy) and for every FFT (even along an unsharded
+dimension), so the step as the fluid package writes it is distributed in
+memory and in its pointwise work but gathers and repeats its stencil copies
+and transforms on every device. :mod:`.slab_spectral` (local transforms and
+all-to-all transposes) and :mod:`.halo` (stencils per slab with one halo
+exchange) are the slab forms of those two.
 
 Multi-host: after ``jax.distributed.initialize`` (the recipe in
 :mod:`.sharding` and ``docs/multi_device.md``), :func:`grid_mesh` spans the
