@@ -17,7 +17,11 @@ compiles, float32:
   slab with one halo exchange (``core.halo.halo_map``; the operators are
   swapped while the step is traced: the second missing hook);
 - ``projection_{auto,slab}`` and ``helmholtz_{auto,slab}``: the pressure
-  projection and the three Helmholtz solves alone.
+  projection and the three Helmholtz solves alone;
+- ``coupled_auto`` (not with ``--quick``): the coupled step of the test's
+  four-sphere case (:func:`coupled_simulation`, 32 x 24 x 16 grid whatever
+  ``--n``), partitioned by XLA; no model (its IBM gathers are the third
+  missing hook).
 
 Each is timed (median of repeats of the compiled call, taken in turns) and its
 compiled HLO's collectives are counted with the bytes a device receives per
@@ -81,6 +85,55 @@ def model_bytes(variant: str, n: int, p: int, itemsize: int = 4) -> float:
     return proj + helm + 3 * 2 * plane
 
 
+def coupled_simulation(dtype: str = "float32"):
+    """The coupled case of ``tests/core/test_grid_sharding.py``: four free
+    spheres (D/dx = 6) in a 32 x 24 x 16 box between no-slip walls, with
+    wall and pair contacts, friction and lubrication (20 DEM substeps)."""
+    import numpy as np
+
+    from ibmdem_jax.coupling.assemble import make_simulation
+    from ibmdem_jax.scene import (
+        Contact,
+        Domain,
+        Effects,
+        Fluid,
+        Gravity,
+        Numerics,
+        Particles,
+        Scene,
+        TimeControl,
+        Wall,
+    )
+
+    h, cells = 1e-3, (32, 24, 16)
+    L = tuple(c * h for c in cells)
+    pos = np.array([[6, 8, 4.0], [14, 12, 8], [19.98, 12, 8], [26, 16, 10]]) * h
+    vel = np.array([[0, 0, -0.02], [0.03, 0, 0], [-0.03, 0, 0], [0.0, 0.02, 0.01]])
+    n, ez = len(pos), np.array([0.0, 0.0, 1.0])
+    fx = {"fluid", "advection", "ibm", "gravity", "wall_contact", "pair_contact"}
+    fx |= {"friction", "rotation", "lubrication"}
+    scene = Scene(
+        name="grains",
+        effects=Effects(frozenset(fx)),
+        time=TimeControl(t_end=3e-4, dt=1e-4),
+        domain=Domain(L, cells, (("periodic",) * 2, ("periodic",) * 2, ("no-slip", "no-slip"))),
+        fluid=Fluid(rho=1000.0, mu=0.01),
+        particles=Particles(
+            position=pos,
+            velocity=vel,
+            omega=np.zeros((n, 3)),
+            radius=np.full(n, 3 * h),
+            density=np.full(n, 2500.0),
+            fixed=(False,) * n,
+        ),
+        walls=(Wall(np.zeros(3), ez), Wall(L[2] * ez, -ez)),
+        gravity=Gravity(np.array([0.0, 0.0, -9.81])),
+        contact=Contact(),
+        numerics=Numerics(dtype=dtype),
+    )
+    return make_simulation(scene, pairs=False)
+
+
 def _time_in_turns(calls: dict, repeats: int) -> dict:
     """Median wall time [s] of each compiled ``call()``, the repeats taken in
     turns over all of them (a change of the machine's load hits each alike)."""
@@ -97,7 +150,7 @@ def _time_in_turns(calls: dict, repeats: int) -> dict:
     return {k: statistics.median(v) for k, v in times.items()}
 
 
-def _worker(n: int, repeats: int) -> dict:
+def _worker(n: int, repeats: int, coupled: bool = False) -> dict:
     """One device count (this interpreter's devices): build, count, time."""
     from unittest import mock
 
@@ -162,15 +215,26 @@ def _worker(n: int, repeats: int) -> dict:
         "helmholtz_slab": solve(hs=hs_slab),
     }
     field = n**3 * 4
+    fields = dict.fromkeys(built, field)
+    if coupled:
+        sim = coupled_simulation()
+        placed = gs.shard_coupled(sim.state, mesh)
+        cprm = gs.replicate(sim.params, mesh)
+        jitted = gs.sharded_step(sim.step, mesh, placed, sim.params)
+        compiled_c = jitted.lower(placed, cprm).compile()
+        built["coupled_auto"] = (compiled_c, lambda: compiled_c(placed, cprm))
+        fields["coupled_auto"] = int(np.prod(sim.grid.shape)) * 4
     out = {"devices": p, "n": n, "field_bytes": field, "variants": {}}
     for name, (compiled, _) in built.items():
+        field = fields[name]
         c = gs.collectives(compiled.as_text(), p)
         gathers = [b for op, _, b in c["largest"] if op == "all-gather"]
         out["variants"][name] = {
             "count": c["count"],
             "bytes": c["bytes"],
             "hlo_bytes": c["total_bytes"],
-            "model_bytes": model_bytes(name, n, p),
+            "model_bytes": None if name == "coupled_auto" else model_bytes(name, n, p),
+            "field_bytes": field,
             "gathered_fields": c["bytes"].get("all-gather", 0.0) / (field * (p - 1) / p)
             if p > 1
             else 0.0,
@@ -183,12 +247,12 @@ def _worker(n: int, repeats: int) -> dict:
     return out
 
 
-def _run_worker(p: int, n: int, repeats: int) -> dict:
+def _run_worker(p: int, n: int, repeats: int, coupled: bool = False) -> dict:
     env = dict(os.environ, PYTHONPATH=str(REPO), JAX_PLATFORMS="cpu")
     env["XLA_FLAGS"] = f"--xla_force_host_platform_device_count={p}"
     code = (
         "import json, sys; from benchmarks.sharding import _worker; "
-        f"print('RESULT ' + json.dumps(_worker({n}, {repeats})))"
+        f"print('RESULT ' + json.dumps(_worker({n}, {repeats}, {coupled})))"
     )
     proc = subprocess.run(
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=900
@@ -201,69 +265,34 @@ def _run_worker(p: int, n: int, repeats: int) -> dict:
 
 def summary_rows(results: dict) -> list[dict]:
     """Flat rows ``case, metric, value, target, met`` (``target``/``met`` None
-    for numbers without a target)."""
+    for numbers without a target). Targets: the slab solves and the step with
+    both hooks move the model's bytes (within 5 %); no variant gathers a
+    whole field (met only where the slab forms are used: the record of what
+    XLA's own partitioning does)."""
     rows = []
+
+    def row(case, metric, value, target=None, met=None):
+        rows.append(dict(case=case, metric=metric, value=value, target=target, met=met))
+
     base = {r["n"]: r for r in results["runs"] if r["devices"] == 1}
     for r in results["runs"]:
         case = f"n={r['n']} P={r['devices']}"
         one = base.get(r["n"])
         for name, v in r["variants"].items():
-            rows.append(
-                dict(
-                    case=case, metric=f"{name}_median_s", value=v["median_s"], target=None, met=None
-                )
-            )
-            if one is not None and r["devices"] > 1:
-                ratio = v["median_s"] / one["variants"][name]["median_s"]
-                rows.append(
-                    dict(
-                        case=case,
-                        metric=f"{name}_time_vs_1_device",
-                        value=ratio,
-                        target=None,
-                        met=None,
-                    )
-                )
+            row(case, f"{name}_median_s", v["median_s"])
+            if one is not None and r["devices"] > 1 and name in one["variants"]:
+                t1 = one["variants"][name]["median_s"]
+                row(case, f"{name}_time_vs_1_device", v["median_s"] / t1)
             if r["devices"] == 1:
                 continue
-            rows.append(
-                dict(
-                    case=case,
-                    metric=f"{name}_hlo_bytes_per_device",
-                    value=v["hlo_bytes"],
-                    target=None,
-                    met=None,
-                )
-            )
-            rows.append(
-                dict(
-                    case=case,
-                    metric=f"{name}_model_bytes_per_device",
-                    value=v["model_bytes"],
-                    target=None,
-                    met=None,
-                )
-            )
+            row(case, f"{name}_hlo_bytes_per_device", v["hlo_bytes"])
+            if v["model_bytes"] is not None:
+                row(case, f"{name}_model_bytes_per_device", v["model_bytes"])
             if name in ("projection_slab", "helmholtz_slab", "step_halo"):
                 ratio = v["hlo_bytes"] / v["model_bytes"]
-                rows.append(
-                    dict(
-                        case=case,
-                        metric=f"{name}_hlo_over_model",
-                        value=ratio,
-                        target="1 +- 0.05",
-                        met=abs(ratio - 1) <= 0.05,
-                    )
-                )
-            rows.append(
-                dict(
-                    case=case,
-                    metric=f"{name}_gathered_fields",
-                    value=v["gathered_fields"],
-                    target=0,
-                    met=v["gathered_fields"] < 1e-9,
-                )
-            )
+                row(case, f"{name}_hlo_over_model", ratio, "1 +- 0.05", abs(ratio - 1) <= 0.05)
+            g = v["gathered_fields"]
+            row(case, f"{name}_gathered_fields", g, 0, g < 1e-9)
     return rows
 
 
@@ -280,7 +309,7 @@ def main(argv: list[str]) -> dict:
     repeats = args.repeats or (3 if args.quick else 5)
     results = {"machine": machine(), "dtype": "float32", "slab_axis": 0, "runs": []}
     for p in devices:
-        results["runs"].append(_run_worker(p, n, repeats))
+        results["runs"].append(_run_worker(p, n, repeats, coupled=not args.quick))
     results["rows"] = summary_rows(results)
     print(
         f"{'case':>12s} {'variant':>16s} {'ms':>9s} {'hlo MB':>8s} {'model MB':>9s} "
@@ -290,7 +319,7 @@ def main(argv: list[str]) -> dict:
         for name, v in r["variants"].items():
             print(
                 f"n={r['n']} P={r['devices']:<4d} {name:>16s} {1e3 * v['median_s']:9.2f} "
-                f"{v['hlo_bytes'] / 1e6:8.3f} {v['model_bytes'] / 1e6:9.3f} "
+                f"{v['hlo_bytes'] / 1e6:8.3f} {(v['model_bytes'] or 0.0) / 1e6:9.3f} "
                 f"{v['gathered_fields']:8.2f}  {v['count']}"
             )
     path = write_json(results, args.json)
