@@ -1,6 +1,7 @@
 """Fluid-step benchmark: ours against jax-cfd's ``semi_implicit_navier_stokes``.
 
-Cases: 2D 256^2 and 3D 64^3 periodic (``--quick``: 64^2 and 24^3), float32.
+Cases: 2D 256^2 and 1024^2, 3D 64^3 and 128^3 periodic, 3D 64^3 with no-slip
+walls on y (``--quick``: 64^2, 24^3 and 32^3 walls), float32.
 Each solver advances a random solenoidal field with a compiled ``lax.scan``;
 the reported time is the median over repeats of one rollout divided by its
 steps. The repeats of all solvers of a case are taken in turns (round-robin),
@@ -10,6 +11,13 @@ forward Euler + central (linear) advection + explicit diffusion + one spectral
 projection per step, same grid, float32, one device; ours is also timed with
 its default AB2 scheme. Also timed: our wall-bounded 3D case (no-slip on y) and
 our pressure solve alone divided by one ``rfftn`` + ``irfftn`` of the grid.
+The wall case also times the periodic step of the same grid in the same
+rounds (``wall_over_periodic``, paired).
+
+Roofline: the machine's copy bandwidth is measured in the same run
+(:func:`copy_bandwidth`), and each case reports the achieved
+``cells * bytes_per_cell / step_s`` of the like-for-like step against it, with
+the minimal traffic model of :func:`bytes_per_cell` (stated in the JSON).
 """
 
 from __future__ import annotations
@@ -26,6 +34,21 @@ from ibmdem_jax.fluid import FluidParams, StaggeredGrid, navier_stokes
 from ibmdem_jax.fluid.poisson import PressureSolver, project
 
 NU, DT = 1e-3, 1e-3
+
+#: Targets of the summary table (see :func:`summary_rows`).
+TARGETS = {"ratio_vs_jax_cfd": 2.0, "roofline_fraction": 0.25, "wall_over_periodic": 1.3}
+
+BYTES_MODEL = (
+    "Minimal float32 traffic of one forward-Euler step with one spectral projection, "
+    "in words (4 B) per cell, d = dimension: stencil pass (advection + diffusion + "
+    "divergence in one pass) reads the d velocity components and writes u* (d) and "
+    "div u* (1): 2d + 1; rfftn reads div and writes the half spectrum (about one real "
+    "word per cell): 2; the spectral scaling reads and writes it: 2; irfftn: 2; the "
+    "gradient subtraction reads u* (d) and phi (1) and writes u (d): 2d + 1. Total "
+    "4d + 8 words = 64 B (2D), 80 B (3D). FFT passes inside a transform, ghost copies "
+    "and loop state are not counted (a lower bound on the traffic, so the roofline "
+    "fraction is conservative)."
+)
 
 LIKE_FOR_LIKE = (
     "ratio_vs_jax_cfd = ours_euler / jax_cfd in Mcell/s. Both: forward Euler, central "
@@ -137,6 +160,58 @@ def dct_timing(shape, repeats):
     }
 
 
+def bytes_per_cell(ndim: int, itemsize: int = 4) -> int:
+    """Minimal bytes per cell of one like-for-like step: ``(4 d + 8) * itemsize``.
+
+    Stencil pass ``2d + 1`` words, rfftn 2, spectral scaling 2, irfftn 2,
+    gradient subtraction ``2d + 1`` (see ``BYTES_MODEL``)."""
+    return (4 * ndim + 8) * itemsize
+
+
+def copy_bandwidth(n: int, repeats: int) -> dict:
+    """Measured copy bandwidth [GB/s] = (bytes read + written) / time, median.
+
+    A compiled loop of ``passes`` updates ``y <- 0.5 y + 1`` on ``n`` float32
+    (each pass one read and one write of ``4 n`` bytes; the loop reuses its
+    buffers, so page faults of fresh outputs are not timed), and
+    ``numpy.copyto`` of the same size into a preallocated array for reference.
+    ``n`` should exceed the last-level cache (``2^26``: 256 MB)."""
+    import statistics
+    import time
+
+    passes = 10
+    x = jnp.asarray(np.ones(n, np.float32))
+    t = time_compiled(
+        lambda y: jax.lax.fori_loop(0, passes, lambda i, z: z * 0.5 + 1.0, y), x, repeats=repeats
+    )
+    src = np.ones(n, np.float32)
+    dst = np.empty_like(src)
+    ts = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        np.copyto(dst, src)
+        ts.append(time.perf_counter() - t0)
+    nbytes = 2 * 4 * n
+    return {
+        "elements": n,
+        "xla_scale_gb_s": nbytes * passes / t["median_s"] / 1e9,
+        "numpy_copy_gb_s": nbytes / statistics.median(ts) / 1e9,
+    }
+
+
+def roofline(out: dict, shape, bandwidth_gb_s: float) -> dict:
+    """Achieved GB/s of the like-for-like step and its fraction of the copy bandwidth."""
+    cells = int(np.prod(shape))
+    bpc = bytes_per_cell(len(shape))
+    res = {"bytes_per_cell": bpc, "roofline_gb_s": bandwidth_gb_s}
+    for key in ("ours_euler", "jax_cfd"):
+        if key in out:
+            gbs = cells * bpc / out[key]["step_s"] / 1e9
+            res[f"{key}_gb_s"] = gbs
+            res[f"{key}_roofline_fraction"] = gbs / bandwidth_gb_s
+    return res
+
+
 def bench_case(name, shape, steps, repeats, walls=False):
     d = len(shape)
     bc = [("periodic", "periodic")] * d
@@ -148,6 +223,9 @@ def bench_case(name, shape, steps, repeats, walls=False):
     runs = {"ours_euler": ours(grid, steps, "euler"), "ours_ab2": ours(grid, steps, "ab2")}
     if not walls:
         runs["jax_cfd"] = jax_cfd(grid, steps)
+    else:
+        periodic = StaggeredGrid(shape, grid.lengths, (("periodic", "periodic"),) * d)
+        runs["periodic_euler"] = ours(periodic, steps, "euler")
     times = time_interleaved(runs, repeats=repeats)
     for key, t in times.items():
         out[key] = {
@@ -167,8 +245,59 @@ def bench_case(name, shape, steps, repeats, walls=False):
         out["ratio_vs_jax_cfd_per_round"] = [
             b / a for a, b in zip(times["ours_euler"]["times_s"], theirs)
         ]
+    else:
+        out["wall_over_periodic"] = out["ours_euler"]["step_s"] / out["periodic_euler"]["step_s"]
+        paired = [
+            a / b for a, b in zip(times["ours_euler"]["times_s"], times["periodic_euler"]["times_s"])
+        ]
+        out["wall_over_periodic_paired_median"] = float(np.median(paired))
     out.update(pressure_ratio(grid, repeats))
     return out
+
+
+def summary_rows(results: dict) -> list[dict]:
+    """Flat rows ``{case, metric, value, target, met}`` for the summary table.
+
+    Targeted metrics: ``ratio_vs_jax_cfd`` (>= 2), ``roofline_fraction`` of the
+    like-for-like step (>= 0.25), ``wall_over_periodic`` (<= 1.3). Untargeted
+    rows (Mcell/s, GB/s, the measured bandwidth) have ``target = met = None``."""
+    rows = []
+
+    def row(case, metric, value, target=None, lower_is_better=False):
+        met = None
+        if target is not None:
+            met = bool(value <= target) if lower_is_better else bool(value >= target)
+        rows.append(
+            {"case": case, "metric": metric, "value": float(value), "target": target, "met": met}
+        )
+
+    bw = results.get("bandwidth", {})
+    for key in ("xla_scale_gb_s", "numpy_copy_gb_s"):
+        if key in bw:
+            row("machine", f"copy_bandwidth_{key}", bw[key])
+    for c in results["cases"]:
+        name = c["case"]
+        row(name, "ours_euler_mcells_per_s", c["ours_euler"]["mcells_per_s"])
+        if "jax_cfd" in c:
+            row(name, "jax_cfd_mcells_per_s", c["jax_cfd"]["mcells_per_s"])
+            row(name, "ratio_vs_jax_cfd", c["ratio_vs_jax_cfd"], TARGETS["ratio_vs_jax_cfd"])
+        if "roofline" in c:
+            row(name, "achieved_gb_s", c["roofline"]["ours_euler_gb_s"])
+            row(
+                name,
+                "roofline_fraction",
+                c["roofline"]["ours_euler_roofline_fraction"],
+                TARGETS["roofline_fraction"],
+            )
+        if "wall_over_periodic" in c:
+            row(
+                name,
+                "wall_over_periodic",
+                c["wall_over_periodic"],
+                TARGETS["wall_over_periodic"],
+                lower_is_better=True,
+            )
+    return rows
 
 
 def main(argv: list[str]) -> dict:
@@ -180,25 +309,36 @@ def main(argv: list[str]) -> dict:
         cases = [
             ("2d_periodic", (64, 64), 20, False),
             ("3d_periodic", (24, 24, 24), 10, False),
-            ("3d_wall_y", (24, 24, 24), 10, True),
+            ("3d_wall_y", (32, 32, 32), 10, True),
         ]
-        repeats = 3
+        repeats, copy_n = 3, 1 << 24
     else:
         cases = [
             ("2d_periodic", (256, 256), 50, False),
+            ("2d_periodic_1024", (1024, 1024), 5, False),
             ("3d_periodic", (64, 64, 64), 20, False),
+            ("3d_periodic_128", (128, 128, 128), 4, False),
             ("3d_wall_y", (64, 64, 64), 20, True),
         ]
-        repeats = 11
+        repeats, copy_n = 11, 1 << 26
     results = {
         "machine": machine(),
         "dtype": "float32",
         "like_for_like": LIKE_FOR_LIKE,
         "repeats": repeats,
+        "bytes_model": BYTES_MODEL,
         "cases": [],
     }
+    results["bandwidth"] = bw = copy_bandwidth(copy_n, repeats)
+    print(
+        f"copy bandwidth ({copy_n} float32): XLA {bw['xla_scale_gb_s']:.1f} GB/s, "
+        f"numpy {bw['numpy_copy_gb_s']:.1f} GB/s",
+        flush=True,
+    )
     for name, shape, steps, walls in cases:
         r = bench_case(name, shape, steps, repeats, walls)
+        if not walls:
+            r["roofline"] = roofline(r, shape, bw["xla_scale_gb_s"])
         results["cases"].append(r)
         line = f"{name:12s} {str(shape):16s}"
         for key in ("ours_euler", "ours_ab2", "jax_cfd"):
@@ -207,6 +347,11 @@ def main(argv: list[str]) -> dict:
         if "ratio_vs_jax_cfd" in r:
             line += f"  ratio={r['ratio_vs_jax_cfd']:.2f}"
             line += f" (paired {r['ratio_vs_jax_cfd_paired_median']:.2f})"
+        if "roofline" in r:
+            line += f"  {r['roofline']['ours_euler_gb_s']:.1f} GB/s"
+            line += f" ({100 * r['roofline']['ours_euler_roofline_fraction']:.0f}% of copy)"
+        if "wall_over_periodic" in r:
+            line += f"  wall/periodic={r['wall_over_periodic']:.2f}"
         line += f"  pressure/fft={r['pressure_over_fft']:.2f}"
         print(line, flush=True)
     shape = cases[-1][1]
@@ -218,6 +363,7 @@ def main(argv: list[str]) -> dict:
         f"({d['jax_dct_over_ours']:.1f}x slower), rfft+irfft {d['rfft_irfft_s'] * 1e3:.2f} ms",
         flush=True,
     )
+    results["summary"] = summary_rows(results)
     results["machine"]["load_average_end"] = os.getloadavg()
     path = write_json(results, args.json)
     print(f"wrote {path}")
