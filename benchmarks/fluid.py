@@ -12,7 +12,11 @@ projection per step, same grid, float32, one device; ours is also timed with
 its default AB2 scheme. Also timed: our wall-bounded 3D case (no-slip on y) and
 our pressure solve alone divided by one ``rfftn`` + ``irfftn`` of the grid.
 The wall case also times the periodic step of the same grid in the same
-rounds (``wall_over_periodic``, paired).
+rounds (``wall_over_periodic``, paired). Each periodic case also times, in the
+same rounds, a rollout of bare ``rfftn`` + ``irfftn`` pairs (``fft_pair``):
+both solvers' projections contain exactly that pair, so
+``ratio_bound_if_step_were_fft_pair = jax_cfd / fft_pair`` bounds the ratio of any
+step whose one projection uses XLA's FFTs, on this machine.
 
 Roofline: the machine's copy bandwidth is measured in the same run
 (:func:`copy_bandwidth`), and each case reports the achieved
@@ -107,6 +111,20 @@ def jax_cfd(grid, steps):
         return jax.lax.scan(lambda v, _: (step(v), None), v, None, length=steps)[0]
 
     return roll, v0
+
+
+def fft_pair(grid, steps):
+    """A rollout of ``steps`` bare ``rfftn`` + ``irfftn`` pairs of one grid array:
+    the FFT floor shared by both solvers' spectral projections."""
+    x0 = jnp.asarray(np.random.default_rng(1).standard_normal(grid.shape), jnp.float32)
+
+    def roll(x):
+        def body(y, _):
+            return jnp.fft.irfftn(jnp.fft.rfftn(y), s=y.shape) * 0.5 + x, None
+
+        return jax.lax.scan(body, x, None, length=steps)[0]
+
+    return roll, x0
 
 
 def pressure_ratio(grid, repeats):
@@ -223,6 +241,7 @@ def bench_case(name, shape, steps, repeats, walls=False):
     runs = {"ours_euler": ours(grid, steps, "euler"), "ours_ab2": ours(grid, steps, "ab2")}
     if not walls:
         runs["jax_cfd"] = jax_cfd(grid, steps)
+        runs["fft_pair"] = fft_pair(grid, steps)
     else:
         periodic = StaggeredGrid(shape, grid.lengths, (("periodic", "periodic"),) * d)
         runs["periodic_euler"] = ours(periodic, steps, "euler")
@@ -245,11 +264,16 @@ def bench_case(name, shape, steps, repeats, walls=False):
         out["ratio_vs_jax_cfd_per_round"] = [
             b / a for a, b in zip(times["ours_euler"]["times_s"], theirs)
         ]
+        # both projections run the same rfftn + irfftn; with our step reduced to
+        # that pair alone the ratio could reach at most jax_cfd / fft_pair
+        fft_s = out["fft_pair"]["step_s"]
+        out["fft_fraction_of_ours_euler"] = fft_s / out["ours_euler"]["step_s"]
+        out["fft_fraction_of_jax_cfd"] = fft_s / out["jax_cfd"]["step_s"]
+        out["ratio_bound_if_step_were_fft_pair"] = out["jax_cfd"]["step_s"] / fft_s
     else:
         out["wall_over_periodic"] = out["ours_euler"]["step_s"] / out["periodic_euler"]["step_s"]
-        paired = [
-            a / b for a, b in zip(times["ours_euler"]["times_s"], times["periodic_euler"]["times_s"])
-        ]
+        wall_t, per_t = times["ours_euler"]["times_s"], times["periodic_euler"]["times_s"]
+        paired = [a / b for a, b in zip(wall_t, per_t)]
         out["wall_over_periodic_paired_median"] = float(np.median(paired))
     out.update(pressure_ratio(grid, repeats))
     return out
@@ -281,6 +305,8 @@ def summary_rows(results: dict) -> list[dict]:
         if "jax_cfd" in c:
             row(name, "jax_cfd_mcells_per_s", c["jax_cfd"]["mcells_per_s"])
             row(name, "ratio_vs_jax_cfd", c["ratio_vs_jax_cfd"], TARGETS["ratio_vs_jax_cfd"])
+            row(name, "fft_fraction_of_ours_euler", c["fft_fraction_of_ours_euler"])
+            row(name, "ratio_bound_if_step_were_fft_pair", c["ratio_bound_if_step_were_fft_pair"])
         if "roofline" in c:
             row(name, "achieved_gb_s", c["roofline"]["ours_euler_gb_s"])
             row(
@@ -346,7 +372,9 @@ def main(argv: list[str]) -> dict:
                 line += f" {key}={r[key]['mcells_per_s']:8.2f} Mcell/s"
         if "ratio_vs_jax_cfd" in r:
             line += f"  ratio={r['ratio_vs_jax_cfd']:.2f}"
-            line += f" (paired {r['ratio_vs_jax_cfd_paired_median']:.2f})"
+            line += f" (paired {r['ratio_vs_jax_cfd_paired_median']:.2f};"
+            line += f" FFT {100 * r['fft_fraction_of_ours_euler']:.0f}% of ours,"
+            line += f" bound {r['ratio_bound_if_step_were_fft_pair']:.2f})"
         if "roofline" in r:
             line += f"  {r['roofline']['ours_euler_gb_s']:.1f} GB/s"
             line += f" ({100 * r['roofline']['ours_euler_roofline_fraction']:.0f}% of copy)"

@@ -18,6 +18,7 @@ import functools
 
 import jax.numpy as jnp
 import numpy as np
+from jax import lax
 
 
 def _take(x, axis, start, stop):
@@ -49,6 +50,23 @@ def pad(x, grid, axis: int, role: int | None, width: int = 1):
     return jnp.concatenate([lo, x, hi], axis=axis)
 
 
+def periodic_shift(x, axis: int, k: int):
+    """``x[i + k]`` along a periodic ``axis``, ``k = +-1`` (``jnp.roll(x, -k, axis)``).
+
+    Along the last (contiguous) axis the roll is a shifted ``lax.pad`` with the
+    wrapped column selected in: XLA:CPU fuses that into the consumer, while a
+    roll there becomes a separate slice + concatenate copy."""
+    n = x.shape[axis]
+    if axis != x.ndim - 1 or n < 2 or abs(k) != 1:
+        return jnp.roll(x, -k, axis)
+    cfg = [(0, 0, 0)] * x.ndim
+    cfg[axis] = (-1, 1, 0) if k == 1 else (1, -1, 0)
+    shifted = lax.pad(x, jnp.zeros((), x.dtype), cfg)
+    wrap = _take(x, axis, 0, 1) if k == 1 else _take(x, axis, n - 1, n)
+    pos = lax.broadcasted_iota(jnp.int32, x.shape, axis)
+    return jnp.where(pos == (n - 1 if k == 1 else 0), jnp.broadcast_to(wrap, x.shape), shifted)
+
+
 def neighbour(x, grid, axis: int, role: int | None, k: int):
     """``x[i + k]`` along ``axis`` with ghost values, ``|k| <= 2``."""
     if k == 0:
@@ -66,7 +84,7 @@ def lower_face(x, grid, axis: int):
     (the lower face of cell ``i``), i.e. ``x[i-1]`` with face 0 = wall (zero)
     or wrapped."""
     if grid.periodic(axis):
-        return jnp.roll(x, 1, axis)
+        return periodic_shift(x, axis, -1)
     zero = jnp.zeros_like(_take(x, axis, 0, 1))
     return jnp.concatenate([zero, _take(x, axis, 0, x.shape[axis] - 1)], axis=axis)
 

@@ -13,7 +13,7 @@ import jax
 import jax.numpy as jnp
 
 from . import metric
-from .boundaries import Stencil, lower_face, neighbour
+from .boundaries import Stencil, lower_face, neighbour, periodic_shift
 
 
 def divergence(u: tuple, grid) -> jax.Array:
@@ -34,8 +34,11 @@ def gradient(p: jax.Array, grid) -> tuple:
     Zero on wall faces (no flux through walls)."""
     out = []
     for a, h in enumerate(grid.spacing):
-        g = (jnp.roll(p, -1, a) - p) / h
-        out.append(g * grid.boundary_mask(a, p.dtype) if not grid.periodic(a) else g)
+        if grid.periodic(a):
+            out.append((periodic_shift(p, a, 1) - p) / h)
+        else:
+            g = (jnp.roll(p, -1, a) - p) / h
+            out.append(g * grid.boundary_mask(a, p.dtype))
     return tuple(out)
 
 

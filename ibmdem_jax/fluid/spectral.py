@@ -16,6 +16,15 @@ axis' ghost rule is diagonalised by one of:
 A multi-axis transform applies the real transforms first, then one ``rfftn``
 over the periodic axes. ``solve(rhs, shift, scale)`` returns the solution of
 ``(shift + scale * L) x = rhs``, with the null mode set to zero when singular.
+
+Wall axes of at most ``DENSE_MAX`` cells are transformed by their ``n x n``
+orthonormal eigenvector matrix (``2 n`` flops per cell, one matmul) rather
+than a fast transform: each matrix product moves its axis to the front, so the
+spectrum is held in the layout ``(wall axes..., periodic axes...)``, the
+periodic ``rfftn`` runs over trailing axes without transposes, and the inverse
+ends with one transpose back. (XLA's FFT transforms trailing axes only: a
+DCT along a middle axis through ``rfft`` costs two transposes per direction
+plus the Makhoul reordering gathers.) Longer wall axes keep the fast DCT/DST.
 """
 
 from __future__ import annotations
@@ -116,6 +125,18 @@ def _pad_numpy(eye, bc, normal):
     return np.concatenate([lo, eye, hi], axis=0)
 
 
+#: Wall axes up to this many cells are transformed by a dense eigenvector matrix.
+DENSE_MAX = 128
+
+
+def _dense_basis(n: int, bc: tuple, role_is_normal: bool, scalar: bool):
+    """Eigenpairs ``(lam, vec)`` of the unit-spacing operator along a wall axis.
+
+    The pressure (``scalar``) has even ghosts on both ends (Neumann) whatever
+    the wall type; velocity components follow :func:`_pad_numpy`."""
+    return _dense_eig(n, ("free-slip", "free-slip") if scalar else bc, role_is_normal)
+
+
 def axis_kind(bc: tuple, role_is_normal: bool, scalar: bool) -> str:
     """Which transform diagonalises the operator along one axis."""
     if bc[0] == "periodic":
@@ -137,10 +158,14 @@ class SpectralSolver:
     Args:
         grid: the :class:`~.grid.StaggeredGrid`.
         role: ``None`` for the pressure (Neumann walls) or a velocity component.
-        force_kind: optional override of the transform on wall axes (``'dense'``).
+        force_kind: transform of the DCT/DST wall axes: ``None`` (dense matrix
+            up to ``DENSE_MAX`` cells, fast transform above), ``'dense'`` or
+            ``'fast'`` (always). Static: changing it recompiles.
     """
 
     def __init__(self, grid, role: int | None, force_kind: str | None = None):
+        if force_kind not in (None, "dense", "fast"):
+            raise ValueError(f"force_kind = {force_kind!r}; choose one of [None, 'dense', 'fast']")
         self.grid = grid
         self.role = role
         kinds, eigs, fwd, inv = [], [], [], []
@@ -148,8 +173,10 @@ class SpectralSolver:
         last_periodic = periodic_axes[-1] if periodic_axes else None
         for a, (n, h) in enumerate(zip(grid.shape, grid.spacing)):
             kind = axis_kind(grid.bc[a], role == a, role is None)
-            if force_kind is not None and kind != "fft":
-                kind = force_kind
+            if kind in ("dct", "dst") and (
+                force_kind == "dense" or (force_kind is None and n <= DENSE_MAX)
+            ):
+                kind = "dense"
             f = b = None
             if grid.axisymmetric and a == 0:
                 kind = "dense"
@@ -163,7 +190,7 @@ class SpectralSolver:
             elif kind == "dst":
                 lam = -4.0 * np.sin(np.pi * (np.arange(n) + 1) / (2 * n)) ** 2
             else:
-                lam, vec = _dense_eig(n, tuple(grid.bc[a]), role == a)
+                lam, vec = _dense_basis(n, tuple(grid.bc[a]), role == a, role is None)
                 f, b = vec.T, vec
             kinds.append(kind)
             eigs.append(lam / h**2)
@@ -180,8 +207,39 @@ class SpectralSolver:
             shape[a] = lam.shape[0]
             shapes.append(lam.reshape(shape))
         self.eigenvalues = functools.reduce(np.add, shapes)  # broadcast sum (host)
+        # matrix layout: every wall axis dense -> spectrum in (dense axes, periodic axes)
+        dense = [a for a, k in enumerate(kinds) if k == "dense"]
+        self.matrix_layout = bool(dense) and len(dense) + len(periodic_axes) == grid.ndim
+        self.perm = tuple(dense) + tuple(periodic_axes)
+        self.spectral_eigenvalues = (
+            np.transpose(self.eigenvalues, self.perm) if self.matrix_layout else self.eigenvalues
+        )
+
+    def _forward_matrix(self, x):
+        # each dense axis in place (a batched matmul keeps the layout), then one
+        # transpose to (dense axes, periodic axes) and rfftn over the trailing ones
+        k = len(self.periodic_axes)
+        for a in self.perm[: x.ndim - k]:
+            x = _apply_along(self._fwd[a].astype(x.dtype), x, a)
+        x = jnp.transpose(x, self.perm)
+        if k:
+            x = jnp.fft.rfftn(x, axes=tuple(range(x.ndim - k, x.ndim)))
+        return x
+
+    def _inverse_matrix(self, X, dtype):
+        k = len(self.periodic_axes)
+        if k:
+            sizes = [self.grid.shape[a] for a in self.periodic_axes]
+            X = jnp.fft.irfftn(X, s=sizes, axes=tuple(range(X.ndim - k, X.ndim)))
+        X = X.astype(dtype)
+        for j, a in enumerate(self.perm[: X.ndim - k]):
+            X = _apply_along(self._inv[a].astype(dtype), X, j)
+        return jnp.transpose(X, np.argsort(self.perm))
 
     def forward(self, x):
+        """Transform to the spectral layout (see ``spectral_eigenvalues``)."""
+        if self.matrix_layout:
+            return self._forward_matrix(x)
         for a, kind in enumerate(self.kinds):
             if kind == "dct":
                 x = dct2(x, a)
@@ -194,6 +252,8 @@ class SpectralSolver:
         return x
 
     def inverse(self, X, dtype):
+        if self.matrix_layout:
+            return self._inverse_matrix(X, dtype)
         if self.periodic_axes:
             sizes = [self.grid.shape[a] for a in self.periodic_axes]
             X = jnp.fft.irfftn(X, s=sizes, axes=self.periodic_axes)
@@ -213,20 +273,36 @@ class SpectralSolver:
         ``shift=None`` is the Poisson problem ``L x = rhs``: its null (constant)
         mode is set to zero."""
         X = self.forward(rhs)
-        singular = np.abs(self.eigenvalues) < 1e-9 * np.abs(self.eigenvalues).max()
+        eig = self.spectral_eigenvalues
+        singular = np.abs(eig) < 1e-9 * np.abs(eig).max()
         if shift is None and isinstance(scale, (int, float)):
             # static scale: one real multiplier (host-built, zero on the null
             # mode) instead of a complex division and a select
             dtype = np.dtype(jnp.dtype(rhs.dtype).name)
-            lam = scale * self.eigenvalues.astype(dtype)
+            lam = scale * eig.astype(dtype)
             inv = np.where(singular, 0, 1 / np.where(singular, 1, lam)).astype(dtype)
             return self.inverse(_scale_real(X, jnp.asarray(inv)), rhs.dtype)
-        lam = jnp.asarray(self.eigenvalues, dtype=rhs.dtype)
+        lam = jnp.asarray(eig, dtype=rhs.dtype)
         if shift is not None:
             return self.inverse(X / (shift + scale * lam), rhs.dtype)
         safe = jnp.where(jnp.asarray(singular), 1.0, scale * lam)
         X = jnp.where(jnp.asarray(singular), 0.0, X / safe)
         return self.inverse(X, rhs.dtype)
+
+
+def _apply_along(m, x, axis: int):
+    """``sum_k m[i, k] x[..., k, ...]`` along ``axis``, the layout kept.
+
+    One matmul on the ``(before, n, after)`` view: plain when ``axis`` leads or
+    trails, batched over the leading axes otherwise (no transpose)."""
+    n = x.shape[axis]
+    before = int(np.prod(x.shape[:axis]))
+    after = int(np.prod(x.shape[axis + 1 :]))
+    if after == 1:
+        return (x.reshape(before, n) @ m.T).reshape(x.shape)
+    if before == 1:
+        return (m @ x.reshape(n, after)).reshape(x.shape)
+    return jnp.matmul(m, x.reshape(before, n, after)).reshape(x.shape)
 
 
 def _scale_real(X, w):

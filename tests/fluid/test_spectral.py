@@ -56,3 +56,43 @@ def test_poisson_solves_scalar(bc0, bc1):
     rhs = rhs - rhs.mean()
     phi = SpectralSolver(grid, None).solve(rhs)
     np.testing.assert_allclose(laplacian_scalar(phi, grid), rhs, atol=1e-11)
+
+
+@pytest.mark.parametrize(
+    "shape, bc",
+    [
+        ((10, 7), (BCS[1], BCS[0])),
+        ((10, 7), (BCS[0], BCS[2])),
+        ((10, 7), (BCS[2], BCS[1])),
+        ((6, 8, 5), (BCS[0], BCS[1], BCS[0])),
+        ((6, 8, 5), (BCS[2], BCS[0], BCS[1])),
+    ],
+)
+def test_matrix_layout_equals_fast_transforms(shape, bc):
+    """The dense eigenvector matrices (spectrum held in the layout wall axes
+    first) solve the same problems as the fast DCT/DST path.
+
+    Both are exact diagonalisations of one operator, so in float64 they agree to
+    rounding: 1e-12 relative to the solution's magnitude (solutions are O(1)
+    for unit right-hand sides on these grids; the transforms add errors of
+    order n * 1e-16)."""
+    grid = StaggeredGrid(shape, tuple(0.5 + 0.1 * a for a in range(len(shape))), bc)
+    rng = np.random.default_rng(3)
+    for role in (None,) + tuple(range(len(shape))):
+        dense, fast = SpectralSolver(grid, role), SpectralSolver(grid, role, force_kind="fast")
+        assert dense.matrix_layout
+        r = jnp.asarray(rng.standard_normal(shape))
+        if role is None:
+            x, y = dense.solve(r - r.mean()), fast.solve(r - r.mean())
+        else:
+            r = r * grid.boundary_mask(role, jnp.float64)
+            x, y = (s.solve(r, shift=1.0, scale=-0.02) for s in (dense, fast))
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-12 * float(jnp.max(jnp.abs(y))))
+    # the tangential velocity and the pressure take the fast DCT/DST when forced
+    assert {"dct", "dst"} & set(SpectralSolver(grid, None, force_kind="fast").kinds)
+
+
+def test_force_kind_rejects_unknown():
+    grid = StaggeredGrid((4, 4), (1.0, 1.0), (BCS[0], BCS[1]))
+    with pytest.raises(ValueError, match="force_kind"):
+        SpectralSolver(grid, None, force_kind="dst")

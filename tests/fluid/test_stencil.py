@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from ibmdem_jax.fluid import StaggeredGrid
-from ibmdem_jax.fluid.boundaries import Stencil, pad_all
+from ibmdem_jax.fluid.boundaries import Stencil, pad_all, periodic_shift
 
 KINDS = [
     ("periodic", "periodic"),
@@ -33,3 +33,12 @@ def test_stencil_views_match_pad_all(d, width):
                 got = np.asarray(s.grid_view(s.at(dict(enumerate(offs)))))
                 want = ref[tuple(slice(width + o, width + o + n) for o, n in zip(offs, shape))]
                 np.testing.assert_array_equal(got, want, err_msg=f"{bc} role={role} {offs}")
+
+
+@pytest.mark.parametrize("shape", [(1, 5), (4, 1), (3, 4, 5), (2, 3, 2)])
+def test_periodic_shift_is_roll(shape):
+    """The fused shift copies values, so it equals ``jnp.roll`` exactly."""
+    x = jnp.asarray(np.random.default_rng(1).standard_normal(shape))
+    for axis in range(len(shape)):
+        for k in (1, -1):
+            np.testing.assert_array_equal(periodic_shift(x, axis, k), jnp.roll(x, -k, axis))
