@@ -5,7 +5,8 @@ walls on y (``--quick``: 64^2, 24^3 and 32^3 walls), float32.
 Each solver advances a random solenoidal field with a compiled ``lax.scan``;
 the reported time is the median over repeats of one rollout divided by its
 steps. The repeats of all solvers of a case are taken in turns (round-robin),
-so a change in the shared machine's load hits each alike; the JSON also gives
+so a change in the shared machine's load hits each alike; the JSON also gives the
+ratio of the fastest rounds (``*_min``: another process's load only adds time) and
 the median of the per-round ratios. Like for like (``LIKE_FOR_LIKE``), both run
 forward Euler + central (linear) advection + explicit diffusion + one spectral
 projection per step, same grid, float32, one device; ours is also timed with
@@ -261,6 +262,10 @@ def bench_case(name, shape, steps, repeats, walls=False):
             )
             paired = [b / a for a, b in zip(times[key]["times_s"], theirs)]
             out[f"ratio_vs_jax_cfd{suffix}_paired_median"] = float(np.median(paired))
+            # another process's load only adds time: the ratio of the fastest rounds
+            out[f"ratio_vs_jax_cfd{suffix}_min"] = (
+                out["jax_cfd"]["min_step_s"] / out[key]["min_step_s"]
+            )
         out["ratio_vs_jax_cfd_per_round"] = [
             b / a for a, b in zip(times["ours_euler"]["times_s"], theirs)
         ]
@@ -275,6 +280,9 @@ def bench_case(name, shape, steps, repeats, walls=False):
         wall_t, per_t = times["ours_euler"]["times_s"], times["periodic_euler"]["times_s"]
         paired = [a / b for a, b in zip(wall_t, per_t)]
         out["wall_over_periodic_paired_median"] = float(np.median(paired))
+        out["wall_over_periodic_min"] = (
+            out["ours_euler"]["min_step_s"] / out["periodic_euler"]["min_step_s"]
+        )
     out.update(pressure_ratio(grid, repeats))
     return out
 
@@ -300,11 +308,12 @@ def summary_rows(results: dict) -> list[dict]:
         if key in bw:
             row("machine", f"copy_bandwidth_{key}", bw[key])
     for c in results["cases"]:
-        name = c["case"]
+        name = f"{c['case']} ({'x'.join(str(n) for n in c['shape'])})"
         row(name, "ours_euler_mcells_per_s", c["ours_euler"]["mcells_per_s"])
         if "jax_cfd" in c:
             row(name, "jax_cfd_mcells_per_s", c["jax_cfd"]["mcells_per_s"])
             row(name, "ratio_vs_jax_cfd", c["ratio_vs_jax_cfd"], TARGETS["ratio_vs_jax_cfd"])
+            row(name, "ratio_vs_jax_cfd_min", c["ratio_vs_jax_cfd_min"])
             row(name, "fft_fraction_of_ours_euler", c["fft_fraction_of_ours_euler"])
             row(name, "ratio_bound_if_step_were_fft_pair", c["ratio_bound_if_step_were_fft_pair"])
         if "roofline" in c:
@@ -323,6 +332,7 @@ def summary_rows(results: dict) -> list[dict]:
                 TARGETS["wall_over_periodic"],
                 lower_is_better=True,
             )
+            row(name, "wall_over_periodic_min", c["wall_over_periodic_min"])
     return rows
 
 
@@ -372,7 +382,8 @@ def main(argv: list[str]) -> dict:
                 line += f" {key}={r[key]['mcells_per_s']:8.2f} Mcell/s"
         if "ratio_vs_jax_cfd" in r:
             line += f"  ratio={r['ratio_vs_jax_cfd']:.2f}"
-            line += f" (paired {r['ratio_vs_jax_cfd_paired_median']:.2f};"
+            line += f" (paired {r['ratio_vs_jax_cfd_paired_median']:.2f},"
+            line += f" min {r['ratio_vs_jax_cfd_min']:.2f};"
             line += f" FFT {100 * r['fft_fraction_of_ours_euler']:.0f}% of ours,"
             line += f" bound {r['ratio_bound_if_step_were_fft_pair']:.2f})"
         if "roofline" in r:
@@ -380,6 +391,8 @@ def main(argv: list[str]) -> dict:
             line += f" ({100 * r['roofline']['ours_euler_roofline_fraction']:.0f}% of copy)"
         if "wall_over_periodic" in r:
             line += f"  wall/periodic={r['wall_over_periodic']:.2f}"
+            line += f" (paired {r['wall_over_periodic_paired_median']:.2f},"
+            line += f" min {r['wall_over_periodic_min']:.2f})"
         line += f"  pressure/fft={r['pressure_over_fft']:.2f}"
         print(line, flush=True)
     shape = cases[-1][1]

@@ -21,6 +21,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from .grid import StaggeredGrid
 from .operators import divergence, gradient, laplacian_scalar
 from .spectral import SpectralSolver
 
@@ -125,8 +126,26 @@ class PressureSolver:
         return jax.lax.custom_linear_solve(neg_lap, b, solve, symmetric=True)
 
 
+def _permuted_divergence(u: tuple, grid, perm: tuple):
+    """``transpose(div u, perm)``, computed from the transposed components."""
+    pg = StaggeredGrid(
+        tuple(grid.shape[a] for a in perm),
+        tuple(grid.lengths[a] for a in perm),
+        tuple(grid.bc[a] for a in perm),
+    )
+    return divergence(tuple(jnp.transpose(u[a], perm) for a in perm), pg)
+
+
 def project(u: tuple, grid, solver: PressureSolver):
     """Return ``(u - grad phi, phi)`` with ``div(u - grad phi) = 0``."""
+    spec = getattr(solver, "spectral", None)
+    if spec is not None and spec.matrix_layout and not grid.axisymmetric:
+        # the wall-axes-first spectral layout: the divergence is written there
+        # directly (reading the components transposed is cheaper than
+        # transposing the divergence)
+        phi = spec.solve(_permuted_divergence(u, grid, spec.perm), permuted=True)
+        g = gradient(phi, grid)
+        return tuple(c - gc for c, gc in zip(u, g)), phi
     div = divergence(u, grid)
     u_scale = None
     if solver.method == "cg":  # the CG stopping scale; the direct solve needs none

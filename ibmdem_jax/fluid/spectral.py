@@ -215,13 +215,14 @@ class SpectralSolver:
             np.transpose(self.eigenvalues, self.perm) if self.matrix_layout else self.eigenvalues
         )
 
-    def _forward_matrix(self, x):
-        # each dense axis in place (a batched matmul keeps the layout), then one
-        # transpose to (dense axes, periodic axes) and rfftn over the trailing ones
+    def _forward_matrix(self, x, permuted=False):
+        # one transpose to (dense axes, periodic axes), a matmul per dense axis,
+        # then rfftn over the trailing periodic axes
         k = len(self.periodic_axes)
-        for a in self.perm[: x.ndim - k]:
-            x = _apply_along(self._fwd[a].astype(x.dtype), x, a)
-        x = jnp.transpose(x, self.perm)
+        if not permuted:
+            x = jnp.transpose(x, self.perm)
+        for j, a in enumerate(self.perm[: x.ndim - k]):
+            x = _apply_along(self._fwd[a].astype(x.dtype), x, j)
         if k:
             x = jnp.fft.rfftn(x, axes=tuple(range(x.ndim - k, x.ndim)))
         return x
@@ -236,10 +237,12 @@ class SpectralSolver:
             X = _apply_along(self._inv[a].astype(dtype), X, j)
         return jnp.transpose(X, np.argsort(self.perm))
 
-    def forward(self, x):
-        """Transform to the spectral layout (see ``spectral_eigenvalues``)."""
+    def forward(self, x, permuted: bool = False):
+        """Transform to the spectral layout (see ``spectral_eigenvalues``).
+
+        ``permuted``: ``x`` is already transposed by ``perm`` (matrix layout only)."""
         if self.matrix_layout:
-            return self._forward_matrix(x)
+            return self._forward_matrix(x, permuted)
         for a, kind in enumerate(self.kinds):
             if kind == "dct":
                 x = dct2(x, a)
@@ -267,12 +270,13 @@ class SpectralSolver:
                 X = jnp.moveaxis(jnp.tensordot(self._inv[a].astype(dtype), X, axes=(1, a)), 0, a)
         return X
 
-    def solve(self, rhs, shift=None, scale=1.0):
+    def solve(self, rhs, shift=None, scale=1.0, permuted: bool = False):
         """Solve ``(shift + scale * L) x = rhs``; ``shift``/``scale`` may be traced.
 
         ``shift=None`` is the Poisson problem ``L x = rhs``: its null (constant)
-        mode is set to zero."""
-        X = self.forward(rhs)
+        mode is set to zero. ``permuted``: ``rhs`` is given transposed by
+        ``perm`` (matrix layout); the solution is returned in the grid's layout."""
+        X = self.forward(rhs, permuted)
         eig = self.spectral_eigenvalues
         singular = np.abs(eig) < 1e-9 * np.abs(eig).max()
         if shift is None and isinstance(scale, (int, float)):

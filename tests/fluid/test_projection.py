@@ -96,3 +96,27 @@ def test_jacobi_preconditioned_cg(bc):
     assert float(jnp.abs(divergence(u2, grid)).max()) * min(grid.spacing) / umax < 1e-10
     # both converge to the same (unique zero-mean) pressure: same velocity
     assert max(float(jnp.abs(a - b).max()) for a, b in zip(u1, u2)) < 1e-9
+
+
+@pytest.mark.parametrize("bc", [(P, N, P), (N, F, P), (F, P, N), (P, M), (N, P)])
+def test_matrix_layout_projection_equals_fast_transforms(bc):
+    """The projection through the wall-axes-first matrix layout (divergence
+    written there from the transposed components) equals the one through the
+    fast DCT path: both solve the same linear problem exactly, so in float64
+    they agree to 1e-12 of the field's magnitude (O(1) random fields)."""
+    from ibmdem_jax.fluid.spectral import SpectralSolver
+
+    d = len(bc)
+    grid = StaggeredGrid((6, 8, 5)[:d], (1.0, 1.2, 0.9)[:d], bc)
+    rng = np.random.default_rng(7)
+    u = tuple(
+        jnp.asarray(rng.standard_normal(grid.shape)) * grid.boundary_mask(a, jnp.float64)
+        for a in range(d)
+    )
+    dense = PressureSolver(grid, "fft")
+    fast = PressureSolver(grid, "fft")
+    fast.spectral = SpectralSolver(grid, None, force_kind="fast")
+    assert dense.spectral.matrix_layout
+    (ud, pd), (uf, pf) = project(u, grid, dense), project(u, grid, fast)
+    for x, y in zip(ud + (pd,), uf + (pf,)):
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-12 * float(jnp.max(jnp.abs(y))))
