@@ -18,13 +18,15 @@ over the periodic axes. ``solve(rhs, shift, scale)`` returns the solution of
 ``(shift + scale * L) x = rhs``, with the null mode set to zero when singular.
 
 Wall axes of at most ``DENSE_MAX`` cells are transformed by their ``n x n``
-orthonormal eigenvector matrix (``2 n`` flops per cell, one matmul) rather
-than a fast transform: each matrix product moves its axis to the front, so the
-spectrum is held in the layout ``(wall axes..., periodic axes...)``, the
-periodic ``rfftn`` runs over trailing axes without transposes, and the inverse
-ends with one transpose back. (XLA's FFT transforms trailing axes only: a
-DCT along a middle axis through ``rfft`` costs two transposes per direction
-plus the Makhoul reordering gathers.) Longer wall axes keep the fast DCT/DST.
+orthonormal eigenvector matrix (``2 n`` flops per cell, one matmul per axis)
+rather than a fast transform, with the spectrum held in the layout ``perm =
+(wall axes..., periodic axes...)``: one transpose in (or none, when the caller
+writes the right-hand side in that layout: ``solve(..., permuted=True)``), the
+matmuls on leading axes, the periodic ``rfftn`` over trailing axes, and one
+transpose back at the end of the inverse. (XLA's FFT transforms trailing axes
+only: a DCT along a middle axis through ``rfft`` costs two transposes per
+direction plus the Makhoul reordering gathers.) Longer wall axes keep the fast
+DCT/DST.
 """
 
 from __future__ import annotations
