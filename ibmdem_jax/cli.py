@@ -20,7 +20,9 @@ file's figures (:mod:`ibmdem_jax.plots`); ``ibmdem fit`` fits contact
 parameters to data (:mod:`ibmdem_jax.fit.cli`).
 
 Exit codes: 0 success, 2 bad usage or bad parameter (one ``error:`` line on
-stderr), 3 the run stopped on a non-finite state.
+stderr), 3 the run stopped on a non-finite or out-of-bounds state (one
+``error:`` line naming the step, time, quantity and place; with ``--out`` the
+run file holds the last good state and why the run stopped).
 """
 
 from __future__ import annotations

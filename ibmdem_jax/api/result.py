@@ -12,6 +12,7 @@ built and run, the run timed. Files are written by
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import pathlib
 import platform
@@ -98,6 +99,10 @@ class Result:
         phases: per phase of the rollout (prescribed approach, free motion)
             its name and record count, as the run file stores them.
         recording: the snapshot and checkpoint settings of the run.
+        stopped: for a run that stopped on a non-finite or out-of-bounds
+            state (its file holds the last good state), why: ``{message,
+            code, step, time, quantity, place, value, limit, member}``;
+            None for a run that finished.
     """
 
     scene: str
@@ -117,6 +122,7 @@ class Result:
     events: list = dataclasses.field(default_factory=list)
     phases: Any = None
     recording: dict = dataclasses.field(default_factory=dict)
+    stopped: dict | None = None
 
     @classmethod
     def from_run(cls, scene: str, params: dict, rr, wall_s, effects, rec=None, **kw) -> Result:
@@ -169,6 +175,7 @@ class Result:
             events=list(data.get("events") or ()),
             phases=data.get("phases"),
             recording=dict(data.get("recording") or {}),
+            stopped=data.get("stopped"),
         )
 
     def summary(self) -> dict:
@@ -204,6 +211,7 @@ class Result:
                 events=self.events,
                 phases=self.phases,
                 recording=self.recording or None,
+                stopped=self.stopped,
             )
         )
 
@@ -240,6 +248,26 @@ def _fmt(v) -> str:
     return str(v)
 
 
+@contextlib.contextmanager
+def stop_written(path):
+    """Around a :func:`~ibmdem_jax.io.recording.recording` block (whose
+    recorder the block appends to the yielded list): a
+    :class:`~ibmdem_jax.core.results.SimulationError` inside writes the
+    stopped run (last good state, why it stopped) to the run file ``path``
+    (when not None) and is raised again, its message naming the file."""
+    from ..core.results import SimulationError
+
+    recs: list = []
+    try:
+        yield recs
+    except SimulationError as err:
+        if path is not None and recs:
+            recs[-1].write_stopped(path, err)
+            err.path = str(path)
+            err.args = (f"{err}; the last good state and the stop diagnostics are in {path}",)
+        raise
+
+
 def run_resolved(
     spec,
     params: dict,
@@ -266,15 +294,19 @@ def run_resolved(
         effects = spec.effect_names(params)
     vers = versions()
     t0 = time.perf_counter()
-    with recording(
-        snapshot_every=snapshot_every,
-        checkpoint_path=checkpoint if checkpoint_every else None,
-        checkpoint_every=checkpoint_every,
-        scene=spec.name,
-        params=params,
-        versions=vers,
-        effects=effects,
-    ) as rec:
+    with (
+        stop_written(checkpoint) as rec_of,
+        recording(
+            snapshot_every=snapshot_every,
+            checkpoint_path=checkpoint if checkpoint_every else None,
+            checkpoint_every=checkpoint_every,
+            scene=spec.name,
+            params=params,
+            versions=vers,
+            effects=effects,
+        ) as rec,
+    ):
+        rec_of.append(rec)
         rr = spec.run(scene, params, progress=progress)
     wall = time.perf_counter() - t0
     return Result.from_run(
@@ -319,7 +351,9 @@ def run(
         ValueError: an unknown scene or parameter, a value of the wrong type
             or out of range (naming it and what is allowed).
         ibmdem_jax.core.results.SimulationError: the run stopped on a
-            non-finite state.
+            non-finite or out-of-bounds state (it names the step, time,
+            quantity and place; with ``checkpoint`` the run file then holds
+            the last good state and the stop diagnostics, ``load`` reads them).
     """
     return run_overrides(
         scene,

@@ -12,9 +12,19 @@ keeping the last good state. On the host:
   last good state is handed to ``recover(good, bad)``, which returns it with
   larger capacities (``bad`` holds the sizes needed), and the run goes on
   from it, so the rejected step is re-run and nothing is dropped;
-- ``nonfinite``: :class:`~ibmdem_jax.core.results.SimulationError` names the
-  step, the quantity (pytree path) and the index where it went wrong, and
-  carries the last good state.
+- ``nonfinite``, ``velocity_bound``, ``overlap_bound`` (the physical
+  :class:`~ibmdem_jax.core.bounds.Bounds` given as ``bounds``):
+  :class:`~ibmdem_jax.core.results.SimulationError` names the step, the
+  simulated time, the quantity (pytree path, or ``"particle velocity"``,
+  ``"fluid velocity u_x"``, ``"pair overlap"``, ``"wall overlap"``) and the
+  place (array index, particle, pair ``(i, j)``, grid cell), found on the host
+  from the rejected state, and carries the last good state.
+
+Batched runs (``batched=True``: the state's leaves carry a leading member
+axis B, ``step_fn`` advances all members): every member has its own result
+code in the carry; a member whose step is rejected freezes at its last good
+state while the others run to the end. Each failed member's
+:class:`SimulationError` (with ``member``) is appended to ``failures``.
 
 A ``hook`` (e.g. :class:`ibmdem_jax.io.recording.PhaseHook`) sees the state
 at fixed step counts: chunks end where ``hook.offset + done`` is a multiple
@@ -38,7 +48,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .results import RESULTS, SimulationError
+from .bounds import state_time
+from .results import NAMES, RESULTS, SimulationError, code_name
 
 Observe = Callable[[Any], dict]
 
@@ -63,8 +74,32 @@ def first_nonfinite(tree) -> tuple[str, tuple] | None:
     return None
 
 
+def _member_finite(tree) -> jax.Array:
+    """(B,) True where every inexact leaf of member b is finite."""
+    leaves = [x for x in jax.tree_util.tree_leaves(tree) if jnp.issubdtype(x.dtype, jnp.inexact)]
+    n = jax.tree_util.tree_leaves(tree)[0].shape[0]
+    if not leaves:
+        return jnp.ones(n, bool)
+    per = [jnp.all(jnp.isfinite(x).reshape(x.shape[0], -1), axis=1) for x in leaves]
+    return jnp.all(jnp.stack(per), axis=0)
+
+
+def _value(code) -> jax.Array:
+    """The int32 value of a :class:`RESULTS` item (any shape), or of int codes."""
+    return jnp.asarray(getattr(code, "_value", code), jnp.int32)
+
+
+_OK = int(RESULTS.successful._value)
+_NONFINITE = int(RESULTS.nonfinite._value)
+
+
 def make_chunk(
-    step_fn, observe: Observe | None, chunk: int, check_finite: bool = True, status=None
+    step_fn,
+    observe: Observe | None,
+    chunk: int,
+    check_finite: bool = True,
+    status=None,
+    batched: bool = False,
 ):
     """Jitted ``(state, n_active) -> (state, n_done, result, observations)``.
 
@@ -72,8 +107,16 @@ def make_chunk(
     iterations after a rejected step leave the state unchanged. ``n_done`` is
     the number of accepted steps, ``result`` the :class:`RESULTS` code of the
     first rejected step (``successful`` if none). ``status(state) -> RESULTS``
-    classifies a new state beyond finiteness.
+    classifies a new state beyond finiteness. ``batched`` (static, changing
+    it recompiles): ``jitted(state, n_active, result)`` with per-member int32
+    codes ``result`` (B,) in and out (frozen members stay frozen) and
+    ``n_done`` (B,); ``status`` then returns (B,) codes. ``force=True``
+    accepts every state (the same compiled program): with ``n_active = 1``
+    it returns the state a rejected step would make, for the host to
+    inspect.
     """
+    if batched:
+        return _forcing(_make_batched_chunk(step_fn, observe, chunk, check_finite, status))
 
     def classify(new):
         code = RESULTS.successful if status is None else status(new)
@@ -82,7 +125,7 @@ def make_chunk(
         return code
 
     @jax.jit
-    def run(state, n_active):
+    def run(state, n_active, force):
         def body(carry, i):
             state, n_done, result = carry
             active = (result == RESULTS.successful) & (i < n_active)
@@ -90,7 +133,7 @@ def make_chunk(
             def advance(s):
                 new = step_fn(s)
                 code = classify(new)
-                ok = code == RESULTS.successful
+                ok = (code == RESULTS.successful) | force
                 new = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), new, s)
                 return new, code
 
@@ -104,7 +147,120 @@ def make_chunk(
         (state, n_done, result), obs = jax.lax.scan(body, init, jnp.arange(chunk))
         return state, n_done, result, obs
 
+    return _forcing(run)
+
+
+def _forcing(jitted):
+    """``run(state, n_active, *rest, force=False)`` around ``jitted(..., force)``."""
+
+    def run(*args, force: bool = False):
+        return jitted(*args, jnp.asarray(bool(force)))
+
+    run._cache_size = jitted._cache_size
     return run
+
+
+def _make_batched_chunk(step_fn, observe, chunk, check_finite, status):
+    def classify(new):
+        n = jax.tree_util.tree_leaves(new)[0].shape[0]
+        code = jnp.full(n, _OK, jnp.int32) if status is None else _value(status(new))
+        if check_finite:
+            code = jnp.where(_member_finite(new), code, _NONFINITE)
+        return code
+
+    def select(ok, a, b):
+        return jnp.where(ok.reshape(ok.shape + (1,) * (a.ndim - 1)), a, b)
+
+    @jax.jit
+    def run(state, n_active, result, force):
+        def body(carry, i):
+            state, n_done, result = carry
+            active = (result == _OK) & (i < n_active)
+
+            def advance(s):
+                new = step_fn(s)
+                code = jnp.where(active, classify(new), _OK)
+                ok = active & ((code == _OK) | force)
+                return jax.tree_util.tree_map(lambda a, b: select(ok, a, b), new, s), code
+
+            state, code = jax.lax.cond(
+                jnp.any(active), advance, lambda s: (s, jnp.full_like(result, _OK)), state
+            )
+            n_done = n_done + (active & (code == _OK)).astype(jnp.int32)
+            result = jnp.where(result == _OK, code, result)  # sticky per member
+            obs = observe(state) if observe is not None else {}
+            return (state, n_done, result), obs
+
+        init = (state, jnp.zeros_like(result), result)
+        (state, n_done, result), obs = jax.lax.scan(body, init, jnp.arange(chunk))
+        return state, n_done, result, obs
+
+    return run
+
+
+def _combine(checks, batched: bool):
+    """One ``status`` from several (the first non-successful code wins); int32
+    (B,) codes when ``batched``."""
+    checks = [c for c in checks if c is not None]
+    if not checks:
+        return None
+
+    def status(s):
+        if batched:
+            out = None
+            for c in checks:
+                v = _value(c(s))
+                out = v if out is None else jnp.where(out == _OK, v, out)
+            return out
+        code = RESULTS.successful
+        for c in checks:
+            code = RESULTS.where(code == RESULTS.successful, c(s), code)
+        return code
+
+    return status
+
+
+_NAME_OF = {int(getattr(RESULTS, n)._value): n for n in NAMES}
+
+
+def stop_error(code, good, bad, step: int, kept: int, bounds=None, member=None):
+    """Host: the :class:`SimulationError` of a rejected state ``bad`` (code
+    ``code``: a :class:`RESULTS` item or its int value) after the last good
+    state ``good``; ``step``/``kept``: the rejected and the kept step."""
+    name = _NAME_OF.get(int(np.asarray(_value(code)))) if not hasattr(code, "_value") else None
+    name = name or code_name(code)
+    t = state_time(bad)
+    value = limit = None
+    quantity, index = "result", ()
+    what = f"run stopped: {RESULTS[getattr(RESULTS, name)]}" if name in NAMES else "run stopped"
+    if name == "nonfinite":
+        quantity, index = first_nonfinite(bad) or ("<unknown>", ())
+        what = f"non-finite value in {quantity} at index {index}"
+    elif name in ("velocity_bound", "overlap_bound") and bounds is not None:
+        v = bounds.locate(bad)
+        if v is not None:
+            quantity, index, value, limit = v.quantity, v.place, v.value, v.limit
+            what = v.describe()
+    when = f"at step {step}" + ("" if t is None else f" (t = {t:.6g} s)")
+    who = "" if member is None else f" in member {member}"
+    return SimulationError(
+        f"{what} {when}{who}; the last good state (after step {kept}) is kept",
+        step=step,
+        quantity=quantity,
+        index=tuple(index),
+        last_good_state=good,
+        time=t,
+        value=value,
+        limit=limit,
+        code=name,
+        member=member,
+    )
+
+
+def _concat_series(pieces: list[dict]) -> dict:
+    if pieces and pieces[0]:
+        return jax.tree_util.tree_map(lambda *xs: np.concatenate(xs, axis=0), *pieces)
+    return {}
 
 
 def rollout(
@@ -123,6 +279,11 @@ def rollout(
     events: list | None = None,
     hook=None,
     start: int = 0,
+    bounds=None,
+    batched: bool = False,
+    failures: list | None = None,
+    step0: int = 0,
+    unit: int = 1,
 ):
     """Advance ``state`` by ``n_steps`` applications of ``step_fn``.
 
@@ -132,14 +293,24 @@ def rollout(
     returns the state to go on from, or None if it cannot handle ``result``);
     each recovery appends ``(step, message)`` to ``events`` when given.
     ``hook``/``start``: see the module doc; the series then holds the steps
-    after ``start`` only, ``(n_steps - start, ...)``.
-    Raises :class:`SimulationError` on a non-finite state, keeping the last
-    good state in the exception, and on a code nothing recovers.
+    after ``start`` only, ``(n_steps - start, ...)``. ``bounds``: a
+    :class:`~ibmdem_jax.core.bounds.Bounds` (or None) checked on every new
+    state. ``step0``/``unit``: the reported step of driver step ``k`` is
+    ``step0 + unit * k`` (a driver step may be ``unit`` run steps, after
+    ``step0`` steps of earlier phases).
+    ``batched``/``failures``: see the module doc; the members already in
+    ``failures`` start frozen, and the series then holds every member's
+    observations (a frozen member's repeat its last good state).
+    Raises :class:`SimulationError` on a non-finite or out-of-bounds state
+    (not batched), keeping the last good state in the exception (and the
+    accepted observations as ``series``), and on a code nothing recovers.
     """
     n_steps = int(n_steps)
     if chunk is None:
         chunk = max(1, min(n_steps, max(50, math.ceil(n_steps / 40))))
-    run = make_chunk(step_fn, observe, chunk, check_finite, status)
+    check = bounds if bounds is None or not batched else jax.vmap(bounds)
+    full_status = _combine([status, check], batched)
+    run = make_chunk(step_fn, observe, chunk, check_finite, full_status, batched)
     done = int(start)
     if not 0 <= done <= n_steps:
         raise ValueError(f"start = {done} must lie in [0, {n_steps}] (the rollout's steps)")
@@ -152,11 +323,52 @@ def rollout(
     every = int(getattr(hook, "every", 0) or 0)
     offset = int(getattr(hook, "offset", 0) or 0)
     recoveries = 0
+    codes = None
+    if batched:
+        n = jax.tree_util.tree_leaves(state)[0].shape[0]
+        codes = np.full(n, _OK, np.int32)
+        for err in failures or ():
+            codes[err.member] = int(getattr(RESULTS, err.code)._value)
+        known = {err.member for err in failures or ()}
+        steps_of = np.zeros(n, np.int64) + done
     try:
         while done < n_steps:
             want = min(chunk, n_steps - done)
             if every > 0:
                 want = min(want, every - (offset + done) % every)
+            if batched:
+                state, n_done, result, obs = run(state, jnp.int32(want), jnp.asarray(codes))
+                pieces.append(jax.tree_util.tree_map(lambda x, n=want: np.asarray(x)[:n], obs))
+                codes = np.asarray(result)
+                steps_of += np.asarray(n_done)
+                done += want
+                if bar is not None:
+                    bar.update(want)
+                if hook is not None:
+                    hook(done, state, pieces)
+                new = [int(m) for m in np.flatnonzero(codes != _OK) if int(m) not in known]
+                if new:
+                    bad = run(state, jnp.int32(1), jnp.zeros_like(codes), force=True)[0]
+                    for m in new:
+                        good_m = jax.tree_util.tree_map(lambda x, m=m: x[m], state)
+                        bad_m = jax.tree_util.tree_map(lambda x, m=m: x[m], bad)
+                        k = int(steps_of[m])
+                        err = stop_error(
+                            int(codes[m]),
+                            good_m,
+                            bad_m,
+                            step0 + unit * (k + 1),
+                            step0 + unit * k,
+                            bounds,
+                            member=m,
+                        )
+                        known.add(m)
+                        if failures is None:
+                            raise err
+                        failures.append(err)
+                if not (codes == _OK).any():
+                    break
+                continue
             state, n_done, result, obs = run(state, jnp.int32(want))
             n_done = int(n_done)
             pieces.append(jax.tree_util.tree_map(lambda x, n=n_done: np.asarray(x)[:n], obs))
@@ -167,27 +379,16 @@ def rollout(
                 hook(done, state, pieces)
             if n_done == want:
                 continue
-            bad = jax.jit(step_fn)(state)
-            if bool(result == RESULTS.nonfinite):
-                where = first_nonfinite(bad) or ("<unknown>", ())
-                raise SimulationError(
-                    f"non-finite value in {where[0]} at index {where[1]} at step {done + 1}; "
-                    f"the last good state (after step {done}) is kept",
-                    step=done + 1,
-                    quantity=where[0],
-                    index=where[1],
-                    last_good_state=state,
-                )
-            fixed = recover(state, bad, result) if recover is not None else None
+            bad = run(state, jnp.int32(1), force=True)[0]
+            fixed = None
+            if not bool(result == RESULTS.nonfinite) and recover is not None:
+                fixed = recover(state, bad, result)
             if fixed is None or recoveries >= max_recoveries:
-                raise SimulationError(
-                    f"run stopped at step {done + 1}: {RESULTS[result]}; the last good state "
-                    f"(after step {done}) is kept",
-                    step=done + 1,
-                    quantity="result",
-                    index=(),
-                    last_good_state=state,
+                err = stop_error(
+                    result, state, bad, step0 + unit * (done + 1), step0 + unit * done, bounds
                 )
+                err.series = _concat_series(pieces)
+                raise err
             if events is not None:
                 events.append((done + 1, RESULTS[result]))
             state = fixed
@@ -195,7 +396,4 @@ def rollout(
     finally:
         if bar is not None:
             bar.close()
-    series = {}
-    if pieces and pieces[0]:
-        series = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs, axis=0), *pieces)
-    return state, series
+    return state, _concat_series(pieces)

@@ -12,7 +12,9 @@ initial state may be differentiated; the grid, dt, the substep count (set
 from the starting t_c) and the step counts are static.
 
 :func:`run_simulation` runs the same phases through the guarded driver
-(chunks, progress, recovery), for running rather than differentiating.
+(chunks, progress, recovery), for running rather than differentiating, with
+the physical bounds of :func:`simulation_bounds` (speeds past twice the CFL
+speed, overlaps past R/2) checked on every step.
 """
 
 from __future__ import annotations
@@ -78,6 +80,43 @@ def make_trajectory(sim, observe, adjoint: Adjoint | None = None):
     return trajectory
 
 
+def simulation_bounds(sim, walls=(), **options):
+    """The :class:`~ibmdem_jax.core.bounds.Bounds` of ``sim``.
+
+    Coupled and fluid runs: the CFL speed ``h / dt`` of the smallest grid
+    spacing and the outer step (the fluid velocity checked when the run
+    advects; Crank-Nicolson diffusion has no speed limit); DEM-only runs: the
+    smallest radius per DEM substep ``dt / n_sub``. Pair overlaps are checked
+    when the run has ``pair_contact``, wall overlaps against ``walls`` (the
+    scene's :class:`~ibmdem_jax.scene.Wall` tuple) when it has
+    ``wall_contact``. ``options``: ``speed_factor``, ``overlap_fraction``.
+    """
+    from ..core.bounds import Bounds, particles_of
+
+    p = particles_of(sim.state)
+    fx = set(sim.effects)
+    if sim.kind == "dem":
+        h, dt, fluid = float(np.min(np.asarray(p.radius))), sim.dt / sim.n_sub, False
+    else:
+        h, dt, fluid = float(min(sim.grid.spacing)), sim.dt, "advection" in fx
+    point = normal = None
+    if walls and "wall_contact" in fx and p is not None:
+        dtype = p.pos.dtype
+        point = jnp.asarray(np.stack([np.asarray(w.point, float) for w in walls]), dtype)
+        nn = np.stack([np.asarray(w.normal, float) for w in walls])
+        normal = jnp.asarray(nn / np.linalg.norm(nn, axis=1, keepdims=True), dtype)
+    return Bounds(
+        h=h,
+        dt=float(dt),
+        fluid=fluid,
+        pairs="pair_contact" in fx,
+        space=sim.space,
+        wall_point=point,
+        wall_normal=normal,
+        **options,
+    )
+
+
 def run_simulation(
     sim: Simulation,
     observe=None,
@@ -89,6 +128,9 @@ def run_simulation(
     batched: bool | Callable = False,
     every: int = 1,
     events: list | None = None,
+    walls=(),
+    bounds=True,
+    failures: list | None = None,
 ):
     """Run ``sim`` (its ``n_pre`` prescribed steps, then the free steps) with the
     guarded driver (:func:`~ibmdem_jax.core.driver.rollout`): non-finite states
@@ -100,8 +142,13 @@ def run_simulation(
     :func:`~ibmdem_jax.core.sharding.batch_map`, a vmap run per device). ``every``:
     observe after every ``every`` steps (the free phase's step count must be
     a multiple; a guarded unit is then ``every`` steps). ``events`` collects
-    the driver's recoveries (step, message). Returns ``(state, series)`` with
-    the two phases' series concatenated.
+    the driver's recoveries (step, message). ``bounds``: True (default) checks
+    :func:`simulation_bounds` ``(sim, walls)``, None or False none, or a
+    :class:`~ibmdem_jax.core.bounds.Bounds`. ``failures``: in a batched run,
+    collects each failed member's :class:`~ibmdem_jax.core.results.SimulationError`
+    (the member freezes, the others go on); without it the first failure
+    raises. Returns ``(state, series)`` with the two phases' series
+    concatenated; steps are reported counted over both phases.
     """
     from ..core.driver import rollout
 
@@ -121,6 +168,11 @@ def run_simulation(
         def step(s, prm):
             return jax.lax.fori_loop(0, every, lambda i, q: one(q, prm), s)
 
+    if bounds is True:
+        bounds = simulation_bounds(sim, walls)
+    if bounds is False:
+        bounds = None
+    guard = dict(bounds=bounds, batched=bool(batched), failures=failures)
     rec = None
     if not batched:
         from ..io.recording import current
@@ -140,6 +192,7 @@ def run_simulation(
             progress=progress,
             desc=desc,
             events=events,
+            bounds=bounds,
         )
     series = []
     if sim.n_pre > 0:
@@ -150,6 +203,7 @@ def run_simulation(
             observe=observe,
             progress=progress,
             desc=desc + " (approach)",
+            **guard,
         )
         series.append(s1)
         state = release(state, ps)
@@ -163,6 +217,9 @@ def run_simulation(
         status=None if batched else sim.status,
         recover=None if batched else sim.recover,
         events=events,
+        step0=sim.n_pre,
+        unit=every,
+        **guard,
     )
     series.append(s2)
     out = {k: np.concatenate([np.asarray(s[k]) for s in series if s], 0) for k in s2}
@@ -170,7 +227,7 @@ def run_simulation(
 
 
 def _recorded(
-    rec, sim, observe, params, state, step, pre, n_free, every, *, progress, desc, events
+    rec, sim, observe, params, state, step, pre, n_free, every, *, progress, desc, events, bounds
 ):
     """:func:`run_simulation` under an :class:`~ibmdem_jax.io.recording.Recorder`:
     the same rollouts, phase by phase, with its snapshot/checkpoint hook (and
@@ -196,6 +253,7 @@ def _recorded(
                 desc=desc + " (approach)",
                 hook=ph.hook,
                 start=ph.start,
+                bounds=bounds,
             )
             state = release(state, ps)
         parts.append(rec.finish(ph, s1))
@@ -215,6 +273,9 @@ def _recorded(
             events=ph.events,
             hook=ph.hook,
             start=ph.start,
+            bounds=bounds,
+            step0=sim.n_pre,
+            unit=every,
         )
     else:
         state = None

@@ -14,7 +14,11 @@ Layout::
     /fields/<name>   final fields on the grid, attrs: offset (staggering)
     /grid            attrs: spacing, bc, dt, ...
     /diagnostics     attrs: events_json ([[phase, step, message], ...]: the
-                     driver's recoveries, e.g. neighbour-list reallocations)
+                     driver's recoveries, e.g. neighbour-list reallocations);
+                     stopped_json (a run stopped on a non-finite or
+                     out-of-bounds state: {message, code, step, time [s],
+                     quantity, place, value, limit, member}; the file then
+                     holds the last good state as a checkpoint)
     /snapshots/NNNNNN  field snapshots (:mod:`.snapshots`; XDMF sidecar :mod:`.xdmf`)
     /state/<path>    the state's leaves, named by ``jax.tree_util.keystr`` path
                      (:mod:`.state`): the final state of a complete run, the
@@ -146,6 +150,7 @@ def write_run(
     checkpoint: dict | None = None,
     recording: dict | None = None,
     xdmf: bool = True,
+    stopped: dict | None = None,
 ) -> pathlib.Path:
     """Write one run (a :class:`~ibmdem_jax.scenes.registry.RunResult`) to ``path``.
 
@@ -160,6 +165,8 @@ def write_run(
             "phase_done", "phase_steps"}`` of ``state``; the file is then marked
             ``complete = False`` and ``ibmdem resume`` continues it.
         recording: the recording settings (``snapshot_every``, ``checkpoint_every``).
+        stopped: why the run stopped early
+            (:meth:`~ibmdem_jax.core.results.SimulationError.record`), or None.
 
     Returns the path. The write is atomic.
     """
@@ -171,6 +178,8 @@ def write_run(
         f.attrs["complete"] = checkpoint is None
         f.attrs["recording_json"] = _dumps(dict(recording or {}))
         _write_body(f, scene_name, params, result, versions, effects, snapshots, state, events)
+        if stopped is not None:
+            f["diagnostics"].attrs["stopped_json"] = _dumps(stopped)
         if phases is not None:
             f["series"].attrs["phases_json"] = _dumps([list(p) for p in phases])
         if checkpoint is not None:
@@ -200,7 +209,7 @@ def read_run(path) -> dict:
 
     Keys: ``format_version, scene, steps, params, metrics, series, fields,
     attrs, effects, versions, snapshots, state, kind, complete, checkpoint,
-    events, phases, recording``. Raises ValueError for a file that is not a run file.
+    events, phases, recording, stopped``. Raises ValueError for a file that is not a run file.
     """
     path = pathlib.Path(path)
     try:
@@ -237,6 +246,8 @@ def read_run(path) -> dict:
         diag = f.get("diagnostics")
         events = json.loads(attr_value(diag.attrs["events_json"])) if diag is not None else []
         out["events"] = [tuple(e) for e in events]
+        raw = diag.attrs.get("stopped_json") if diag is not None else None
+        out["stopped"] = None if raw is None else json.loads(attr_value(raw))
         phases = f["series"].attrs.get("phases_json")
         out["phases"] = (
             None if phases is None else [tuple(p) for p in json.loads(attr_value(phases))]

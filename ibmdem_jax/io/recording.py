@@ -19,6 +19,12 @@ Chunks then end on multiples of the step counts and the hook
   the phase, the steps done in it, the state's leaves, the series and the
   snapshots so far (:func:`~.hdf5.write_run` with ``checkpoint=...``).
 
+A run that stops (:class:`~ibmdem_jax.core.results.SimulationError`: a
+non-finite or out-of-bounds state) is written by :meth:`Recorder.write_stopped`:
+the last good state as the checkpoint of its phase, the series of the
+accepted steps, and the diagnostics record of why it stopped (step, time,
+quantity, place).
+
 Resuming (``resume=`` the :func:`~.hdf5.read_run` of a checkpoint; ``ibmdem
 resume``): phases before the checkpointed one are skipped (their series come
 from the file), the checkpointed phase restarts from the stored leaves in the
@@ -82,6 +88,7 @@ class PhaseHook:
         self.every = math.gcd(*periods) if periods else 0
         self.offset = phase.offset
         self.last = phase.start
+        self.done, self.pieces = phase.start, []
 
     def snapshot(self, state, units: int):
         from .snapshots import snapshot_of
@@ -91,6 +98,7 @@ class PhaseHook:
         self.rec.snapshots.append(s)
 
     def __call__(self, done: int, state, pieces: list[dict]):
+        self.done, self.pieces = done, pieces
         if done == self.last:
             return
         self.last = done
@@ -119,6 +127,7 @@ class Recorder:
     state: object = None
     done_phases: list = dataclasses.field(default_factory=list)  # (name, series, events, units)
     n_begun: int = 0
+    current: PhaseRun | None = None
 
     @property
     def settings(self) -> dict:
@@ -185,11 +194,13 @@ class Recorder:
         ph.hook = PhaseHook(self, ph, snap, grid, steps_per_unit)
         if snap is not None and offset == 0 and start == 0 and ck is None:
             ph.hook.snapshot(state, 0)
+        self.current = ph
         return ph
 
     def finish(self, ph: PhaseRun, series: dict, state=None) -> dict:
         """Close ``ph`` with the series of its new steps; returns its whole series."""
         full = _concat([ph.prefix, series])
+        self.current = None
         self.done_phases.append((ph.name, full, list(ph.events), ph.n_steps))
         if state is not None:
             self.state = state
@@ -220,6 +231,50 @@ class Recorder:
                 "phase_steps": ph.n_steps,
             },
             recording=self.settings,
+        )
+
+    def write_stopped(self, path, err) -> pathlib.Path:
+        """Write the run stopped by ``err`` (a
+        :class:`~ibmdem_jax.core.results.SimulationError`) to ``path``: its last
+        good state as the checkpoint of the running phase, the accepted steps'
+        series and snapshots, and ``err.record()`` as the stop diagnostics."""
+        from ..scenes.registry import RunResult
+        from .hdf5 import write_run
+
+        ph = self.current
+        done_series = [s for _, s, _, _ in self.done_phases]
+        if ph is None:
+            series = dict(err.series or {})
+            all_series, phases, events = _concat(done_series + [series]), None, self.events
+            steps = int(err.step) - 1
+            ck = {"phase": None, "phase_index": -1, "phase_done": 0, "phase_steps": 0}
+        else:
+            series = _concat([ph.prefix] + list(ph.hook.pieces))
+            all_series = _concat(done_series + [series])
+            n_now = len(next(iter(series.values()))) if series else 0
+            phases = self.phases + [(ph.name, n_now)]
+            events = self.events + [(ph.name, *e) for e in ph.events]
+            steps = (ph.offset + ph.hook.done) * ph.hook.spu
+            ck = {
+                "phase": ph.name,
+                "phase_index": ph.index,
+                "phase_done": int(ph.hook.done),
+                "phase_steps": ph.n_steps,
+            }
+        return write_run(
+            path,
+            self.scene,
+            self.params or {},
+            RunResult(metrics={}, steps=steps, series=all_series),
+            self.versions,
+            effects=self.effects,
+            snapshots=self.snapshots,
+            state=err.last_good_state,
+            events=events,
+            phases=phases,
+            checkpoint=ck,
+            recording=self.settings,
+            stopped=err.record(),
         )
 
 

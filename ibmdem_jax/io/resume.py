@@ -59,17 +59,23 @@ def resume_run(path, *, progress: bool = True, versions: dict | None = None):
     params = spec.resolve(**data["params"])
     scene = spec.build(params)
     settings = data["recording"]
+    from ..api.result import stop_written
+
     t0 = time.perf_counter()
-    with recording(
-        snapshot_every=int(settings.get("snapshot_every", 0)),
-        checkpoint_every=int(settings.get("checkpoint_every", 0)),
-        checkpoint_path=path,
-        scene=spec.name,
-        params=params,
-        versions=versions if versions is not None else data["versions"],
-        effects=data["effects"],
-        resume=data,
-    ) as rec:
+    with (
+        stop_written(path) as rec_of,
+        recording(
+            snapshot_every=int(settings.get("snapshot_every", 0)),
+            checkpoint_every=int(settings.get("checkpoint_every", 0)),
+            checkpoint_path=path,
+            scene=spec.name,
+            params=params,
+            versions=versions if versions is not None else data["versions"],
+            effects=data["effects"],
+            resume=data,
+        ) as rec,
+    ):
+        rec_of.append(rec)
         result = spec.run(scene, params, progress=progress)
     return spec, params, result, time.perf_counter() - t0, rec
 

@@ -15,6 +15,15 @@ substep count), are refused with a ``ValueError`` naming the parameter.
 metrics computed by the scene's own metric function, so a batched member
 reports exactly what ``ibmdem run`` would report for it at that ``dt``.
 
+Divergence: every member carries its own result code through the rollout
+(:func:`~ibmdem_jax.core.driver.rollout`, ``batched``): a member whose state
+goes non-finite or past a physical bound (:func:`~ibmdem_jax.coupling.rollout.
+simulation_bounds`) freezes at its last good state, and the others run to
+their end. Its :class:`~ibmdem_jax.core.results.SimulationError` (member
+index, parameter set, step, time, quantity, place, last good state) is in
+``info["failures"]``, its series stop at its last good step and its metrics
+are None.
+
 Devices: the stacked parameters and initial state are split along the batch
 axis across ``devices`` (default: all visible devices) with
 :mod:`ibmdem_jax.core.sharding`, so each jitted chunk of the rollout runs
@@ -29,6 +38,7 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from ..core.sharding import batch_map, batch_mesh, replicated, shard_batch, unpad
 from ..coupling.assemble import make_simulation, natural_dt
@@ -59,7 +69,10 @@ def simulate_batch(scene_name: str, param_sets: list[dict], progress: bool = Tru
         size) and ``state``: the final batched state as the devices hold it,
         sharded, with leading axis ``layout.padded`` (the one output that
         keeps the padded members: cutting them would gather the state onto
-        every device; ``sharding.unpad(state, layout)`` does that).
+        every device; ``sharding.unpad(state, layout)`` does that; a failed
+        member's entry is its last good state), and ``failures``: the failed
+        members' :class:`~ibmdem_jax.core.results.SimulationError` (module
+        doc), by member index; empty when every member finished.
     """
     if not param_sets:
         raise ValueError("param_sets is empty; allowed: one or more parameter sets")
@@ -93,6 +106,8 @@ def simulate_batch(scene_name: str, param_sets: list[dict], progress: bool = Tru
     state, layout = shard_batch(_stack([s.state for s in sims]), mesh=mesh, size=n)
     params, _ = shard_batch(_stack([s.params for s in sims]), mesh=mesh, size=n, replicate=True)
     vobserve = jax.vmap(spec.observe)
+    walls = scenes[0].walls if all(_same_walls(s, scenes[0]) for s in scenes) else ()
+    failures: list = []
     state, joined = run_simulation(
         sim,
         lambda s: replicated(vobserve(s), layout),
@@ -101,11 +116,49 @@ def simulate_batch(scene_name: str, param_sets: list[dict], progress: bool = Tru
         params=params,
         state=state,
         batched=lambda f: batch_map(f, layout),
+        walls=walls,
+        failures=failures,
     )
     # (steps, padded, ...) -> per member (steps, ...), padded members dropped
     joined = unpad(joined, layout, axis=1)
     members = [{k: v[:, i] for k, v in joined.items()} for i in range(n)]
-    metrics = [spec.metrics(ser, p, sim) for ser, p in zip(members, param_sets)]
+    failed = {}
+    for err in failures:
+        if err.member < n:  # padded members repeat the last one
+            _name_member(err, param_sets)
+            failed[err.member] = err
+            members[err.member] = {k: v[: err.step - 1] for k, v in members[err.member].items()}
+    metrics = [
+        None if i in failed else spec.metrics(ser, p, sim)
+        for i, (ser, p) in enumerate(zip(members, param_sets))
+    ]
     info = {"dt": sim.dt, "n_sub": sim.n_sub, "n_steps": sim.n_steps, "n_pre": sim.n_pre}
-    info.update(grid=sim.grid, layout=layout, state=state)
+    info.update(
+        grid=sim.grid,
+        layout=layout,
+        state=state,
+        failures=sorted(failed.values(), key=lambda e: e.member),
+    )
     return members, metrics, info
+
+
+def _same_walls(a, b) -> bool:
+    """Whether scenes ``a`` and ``b`` have the same wall planes."""
+    if len(a.walls) != len(b.walls):
+        return False
+    return all(
+        np.array_equal(np.asarray(u.point), np.asarray(v.point))
+        and np.array_equal(np.asarray(u.normal), np.asarray(v.normal))
+        for u, v in zip(a.walls, b.walls)
+    )
+
+
+def _name_member(err, param_sets: list[dict]) -> None:
+    """Add the member's parameter set to ``err`` (and to its message the
+    values of the keys in which the members differ)."""
+    p = param_sets[err.member]
+    err.params = dict(p)
+    varied = [k for k in p if any(q.get(k) != p[k] for q in param_sets)]
+    shown = ", ".join(f"{k}={p[k]!r}" for k in varied)
+    msg = str(err).replace(f"in member {err.member}", f"in member {err.member} ({shown})")
+    err.args = (msg,)

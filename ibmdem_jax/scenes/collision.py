@@ -151,7 +151,9 @@ def run(scene: Scene, p: dict, progress: bool = True) -> RunResult:
 
     n_steps = sim.n_steps
     obs0 = jax.tree_util.tree_map(lambda x: np.asarray(x)[None], observe(sim.state))
-    state, series = run_simulation(sim, observe, progress=progress, desc="collision")
+    state, series = run_simulation(
+        sim, observe, progress=progress, desc="collision", walls=scene.walls
+    )
     series = {k: np.concatenate([obs0[k], series[k]]) for k in series}
     t, ov = series["t"], series["overlap"]
     t_on, t_off = _crossings(t, ov)

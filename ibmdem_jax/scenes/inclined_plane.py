@@ -363,7 +363,13 @@ def simulate(scene: Scene, p: dict, progress: bool = True):
     sim = make_simulation(scene, dt=record_dt(scene, k))
     events: list = []
     state, series = run_simulation(
-        sim, make_observe(sim, p), progress=progress, desc="inclined-plane", every=k, events=events
+        sim,
+        make_observe(sim, p),
+        progress=progress,
+        desc="inclined-plane",
+        every=k,
+        events=events,
+        walls=scene.walls,
     )
     return state, series, sim, events
 

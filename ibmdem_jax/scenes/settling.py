@@ -201,7 +201,7 @@ def observe(s):
 def simulate(scene: Scene, p: dict, progress: bool = True, desc: str = "settling"):
     """Assemble and run ``scene``: ``(state, series, sim)``."""
     sim = make_simulation(scene)
-    state, series = run_simulation(sim, observe, progress=progress, desc=desc)
+    state, series = run_simulation(sim, observe, progress=progress, desc=desc, walls=scene.walls)
     return state, series, sim
 
 
