@@ -12,8 +12,11 @@ all members in one vmapped, sharded rollout,
 :func:`~ibmdem_jax.scenes.batch.simulate_batch`, when no swept key is a static
 one (a grid or a static choice) and the resolved tier is run: the members share
 the smallest of their own time steps (module doc of :mod:`~ibmdem_jax.scenes.batch`)
-and report the scene's own metrics at that ``dt``. Other sweeps run one
-:func:`~ibmdem_jax.api.result.run` per member, each at its own ``dt``.
+and report the scene's own metrics at that ``dt``; a member that stops (a
+non-finite or out-of-bounds state) keeps its last good state and series, no
+metrics, and why it stopped in ``Result.stopped``, while the others run to
+their end. Other sweeps run one :func:`~ibmdem_jax.api.result.run` per
+member, each at its own ``dt``.
 """
 
 from __future__ import annotations
@@ -160,17 +163,20 @@ def run_batch(spec, param_sets: list[dict], *, progress: bool, devices=None):
     if raw["grid"] is not None:
         attrs = {"spacing": raw["grid"].spacing, "bc": str(raw["grid"].bc), **attrs}
     vers, dev = versions(), device()
+    failed = {err.member: err for err in raw.get("failures", ())}
     members = []
     for i, p in enumerate(param_sets):
+        err = failed.get(i)
         members.append(
             Result(
                 scene=spec.name,
                 params=dict(p),
-                metrics=dict(metrics[i]),
+                metrics=dict(metrics[i] or {}),
                 series={k: np.asarray(v) for k, v in series[i].items()},
                 state=_member_state(state, i, n),
+                stopped=None if err is None else err.record(),
                 effects=spec.effect_names(p),
-                steps=int(raw["n_steps"]),
+                steps=int(raw["n_steps"]) if err is None else err.step - 1,
                 wall_s=wall,
                 attrs=dict(attrs),
                 versions=vers,

@@ -16,7 +16,9 @@ host, names the offending quantity and place:
   a resolved soft contact stays at a few percent of R, Izard et al. 2013
   sec. 2.2) -> ``RESULTS.overlap_bound``.
 
-A speed bound takes precedence over an overlap bound in the same state.
+A speed bound takes precedence over an overlap bound in the same state. The
+place of a fluid velocity is the index ``(i, j[, k])`` of the staggered
+component's array: the cell whose face (``grid.offset``) carries it.
 Everything but the wall planes is static (changing it recompiles).
 """
 
@@ -177,7 +179,7 @@ class Bounds(eqx.Module):
 #: pair list (its candidates lie within the list's padding of the positions at
 #: its last build, so an overlap a step makes before the list's next rebuild
 #: can be seen a step late).
-ALL_PAIRS_MAX = 256
+ALL_PAIRS_MAX = 64
 
 
 def _pair_index(state, n: int):

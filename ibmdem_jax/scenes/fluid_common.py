@@ -73,8 +73,20 @@ def fluid_params(scene, dtype, body_force=None) -> FluidParams:
     )
 
 
-def run_fluid(grid, n_steps, init_fn, step_fn, prm, u0, *, progress: bool, desc: str):
-    """Roll out a fluid scene, recording kinetic energy and divergence."""
+def fluid_bounds(scene, grid, dt: float):
+    """The :class:`~ibmdem_jax.core.bounds.Bounds` of a fluid scene: with
+    advection, a velocity component above twice the CFL speed ``h / dt``
+    stops the run (without it there is no advective speed limit)."""
+    from ..core.bounds import Bounds
+
+    return Bounds(
+        h=float(min(grid.spacing)), dt=float(dt), fluid="advection" in scene.effects, pairs=False
+    )
+
+
+def run_fluid(grid, n_steps, init_fn, step_fn, prm, u0, *, progress: bool, desc: str, bounds=None):
+    """Roll out a fluid scene, recording kinetic energy and divergence;
+    ``bounds`` (e.g. :func:`fluid_bounds`) are checked on every step."""
     cell = grid.cell_volume
 
     def observe(s):
@@ -89,7 +101,13 @@ def run_fluid(grid, n_steps, init_fn, step_fn, prm, u0, *, progress: bool, desc:
     rec = current()
     if rec is None:
         return rollout(
-            lambda s: step_fn(s, prm), state, n_steps, observe=observe, progress=progress, desc=desc
+            lambda s: step_fn(s, prm),
+            state,
+            n_steps,
+            observe=observe,
+            progress=progress,
+            desc=desc,
+            bounds=bounds,
         )
     ph = rec.begin("run", n_steps, state, grid=grid)
     state, series = rollout(
@@ -101,6 +119,7 @@ def run_fluid(grid, n_steps, init_fn, step_fn, prm, u0, *, progress: bool, desc:
         desc=desc,
         hook=ph.hook,
         start=ph.start,
+        bounds=bounds,
     )
     return state, rec.finish(ph, series, state)
 

@@ -21,6 +21,7 @@ from ..core.dtypes import use_dtype
 from ..scene import Domain, Effects, Fluid, Scene, TimeControl
 from .fluid_common import (
     NUMERICS,
+    fluid_bounds,
     fluid_params,
     fluid_solver_from_scene,
     relative_l2,
@@ -107,6 +108,7 @@ def run(scene: Scene, p: dict, progress: bool = True) -> RunResult:
         u0,
         progress=progress,
         desc="poiseuille",
+        bounds=fluid_bounds(scene, grid, dt),
     )
     y = grid.mesh(0, dtype)[1]
     exact = (exact_profile(y, p),) + tuple(jnp.zeros_like(y) for _ in range(d - 1))

@@ -22,6 +22,7 @@ from ..core.dtypes import use_dtype
 from ..scene import Domain, Effects, Fluid, Scene, TimeControl
 from .fluid_common import (
     NUMERICS,
+    fluid_bounds,
     fluid_params,
     fluid_solver_from_scene,
     relative_l2,
@@ -87,6 +88,7 @@ def run(scene: Scene, p: dict, progress: bool = True) -> RunResult:
         u0,
         progress=progress,
         desc="taylor-green",
+        bounds=fluid_bounds(scene, grid, dt),
     )
     exact = analytic(grid, float(state.t), p, dtype)
     ke_exact = 0.5 * sum(float(jnp.sum(c**2)) for c in exact) * grid.cell_volume
