@@ -9,12 +9,15 @@ bounds (finiteness and the scene's own status, e.g. a pair-list overflow),
 and with the :func:`~ibmdem_jax.coupling.rollout.simulation_bounds` on top
 (max |u| per velocity component, max particle speed, pair and wall overlaps,
 every step). Scenes: a 3D settling sphere at D/dx = 5 (``--quick``) and the
-inclined plane (250 grains, D/dx = 5, float32). The ratio is the overhead.
+inclined plane (250 grains, D/dx = 5, float32). Reported: the ratio of the
+medians, of the minima, and the median of the paired (same round) ratios;
+on a loaded machine the minima and the paired ratio are the ones to read.
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 
 import jax.numpy as jnp
 
@@ -69,12 +72,18 @@ def main(argv=None) -> dict:
                 "plain_ms_per_step": 1e3 * base / CHUNK,
                 "bounds_ms_per_step": 1e3 * with_b / CHUNK,
                 "ratio": with_b / base,
+                "ratio_of_minima": t["+ bounds"]["min_s"] / t["finite + status"]["min_s"],
+                "paired_ratio_median": statistics.median(
+                    b / a for a, b in zip(t["finite + status"]["times_s"], t["+ bounds"]["times_s"])
+                ),
                 "times_ms": {k: [1e3 * x for x in v["times_s"]] for k, v in t.items()},
             }
         )
+        r = rows[-1]
         print(
             f"{name:>24s}: {1e3 * base / CHUNK:8.2f} -> {1e3 * with_b / CHUNK:8.2f} ms/step "
-            f"({with_b / base:5.3f} x)",
+            f"(medians {r['ratio']:5.3f} x, minima {r['ratio_of_minima']:5.3f} x, "
+            f"paired {r['paired_ratio_median']:5.3f} x)",
             flush=True,
         )
     out = {"benchmark": "bounds", "machine": machine(), "rows": rows}

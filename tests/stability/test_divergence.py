@@ -213,3 +213,23 @@ def test_guarded_chunk_compiles_once_whatever_the_step_count(batched):
             out = run(state, jnp.int32(n))
             assert int(out[1]) == n and bool(out[2] == RESULTS.successful)
     assert run._cache_size() == 1
+
+
+def test_a_batch_names_the_failed_member_by_its_varied_parameters():
+    """simulate_batch adds the member's parameter set to its error, and to the
+    message the values of the keys in which the members differ."""
+    from ibmdem_jax.scenes.batch import _name_member
+
+    sets = [{"mu": 0.1, "rho_p": 4000.0}, {"mu": 0.01, "rho_p": 4000.0}]
+    err = SimulationError(
+        "pair overlap at pair (0, 1) = 0.7 R above its bound 0.5 R at step 9 (t = 0.009 s) "
+        "in member 1; the last good state (after step 8) is kept",
+        step=9,
+        quantity="pair overlap",
+        index=(0, 1),
+        last_good_state=None,
+        member=1,
+    )
+    _name_member(err, sets)
+    assert err.params == sets[1]
+    assert "in member 1 (mu=0.01); the last good state" in str(err)
