@@ -37,3 +37,23 @@ def test_cli_prints_one_line_and_exits_3(tmp_path, capsys):
     assert rc == 3 and len(err.splitlines()) == 1 and "Traceback" not in err
     assert err.startswith("error: run stopped: wall overlap at particle 0 / wall 0")
     assert ib.load(path).stopped["quantity"] == "wall overlap"
+
+
+def test_resuming_a_stopped_file_stops_at_the_same_step(tmp_path):
+    """The file's last good state is a checkpoint: resuming it re-runs the
+    rejected step and stops there again, with the same value (same machine
+    and dtype, bit for bit)."""
+    path = tmp_path / "soft.h5"
+    with pytest.raises(SimulationError) as first:
+        ib.run("collision", t_c=3e-3, checkpoint=path)
+    with pytest.raises(SimulationError) as again:
+        ib.resume(path)
+    a, b = first.value, again.value
+    assert (b.step, b.quantity, b.index, b.time, b.value) == (
+        a.step,
+        a.quantity,
+        a.index,
+        a.time,
+        a.value,
+    )
+    assert ib.load(path).stopped["step"] == a.step  # the rewritten file says so again
