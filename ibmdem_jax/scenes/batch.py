@@ -22,7 +22,8 @@ simulation_bounds`) freezes at its last good state, and the others run to
 their end. Its :class:`~ibmdem_jax.core.results.SimulationError` (member
 index, parameter set, step, time, quantity, place, last good state) is in
 ``info["failures"]``, its series stop at its last good step and its metrics
-are None.
+are empty (``{}``). The bounds are shared: members whose walls differ are
+checked for speeds and pair overlaps only.
 
 Devices: the stacked parameters and initial state are split along the batch
 axis across ``devices`` (default: all visible devices) with
@@ -129,7 +130,7 @@ def simulate_batch(scene_name: str, param_sets: list[dict], progress: bool = Tru
             failed[err.member] = err
             members[err.member] = {k: v[: err.step - 1] for k, v in members[err.member].items()}
     metrics = [
-        None if i in failed else spec.metrics(ser, p, sim)
+        {} if i in failed else spec.metrics(ser, p, sim)
         for i, (ser, p) in enumerate(zip(members, param_sets))
     ]
     info = {"dt": sim.dt, "n_sub": sim.n_sub, "n_steps": sim.n_steps, "n_pre": sim.n_pre}
