@@ -13,6 +13,7 @@
     python benchmarks/run.py gradient [--quick] [--json FILE]
     python benchmarks/run.py fit_gondret [--quick] [--tiers ode,axisymmetric] [--json FILE]
     python benchmarks/run.py tier_gap [--quick] [--json FILE]
+    python benchmarks/run.py bounds   [--quick] [--json FILE]
 
 ``all`` runs the suite (``benchmarks/suite.py``): every benchmark in its own
 process, then one table (``suite.md``), ``suite.json`` and a figure of every
@@ -43,6 +44,7 @@ SUITES = (
     "gradient",
     "fit_gondret",
     "tier_gap",
+    "bounds",
 )
 
 
