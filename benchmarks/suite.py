@@ -48,6 +48,7 @@ SUITE = (
     ("scaling", "time per step against grid size and particle count"),
     ("compile_time", "compile time of coupled rollouts against step count"),
     ("sharding", "fluid grid sharded over virtual devices: collectives, bytes"),
+    ("bounds", "cost of the divergence guard (finite + physical bounds)"),
     ("gradient", "gradient through a coupled rebound: FD check, cost, memory"),
     ("effects", "inclined-plane step cost as effects are switched on"),
     ("accuracy", "accuracy against cost (resolution, tiers, Gondret, sweep)"),
@@ -132,7 +133,20 @@ def _effects_rows(r: dict) -> list[dict]:
     ]
 
 
+def _bounds_rows(r: dict) -> list[dict]:
+    return [
+        row(
+            x["scene"],
+            "guarded step with bounds / without (paired median)",
+            x["paired_ratio_median"],
+            "x",
+        )
+        for x in r["rows"]
+    ]
+
+
 FALLBACK_ROWS = {
+    "bounds": _bounds_rows,
     "accuracy": _accuracy_rows,
     "gradient": _gradient_rows,
     "effects": _effects_rows,
