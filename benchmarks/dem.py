@@ -1,30 +1,37 @@
-"""DEM benchmark: particle-steps per second, ours (full model) vs JAX-MD.
+"""DEM benchmark: particle-steps per second, ours vs JAX-MD, timed in turns.
 
     python benchmarks/run.py dem [--quick] [--json FILE]
 
 Dense 3D random packing (jittered simple-cubic lattice, spacing 2R, jitter
-+-0.05 R, random velocities), periodic box, float32. Ours runs the full model
-(normal spring-dashpot, tangential history with Coulomb limit, rotation,
-lubrication) with both pair strategies; JAX-MD runs ``soft_sphere_neighbor_list``
-(sigma = 2R, list skin ``dr_threshold`` = 0.3 R like ours) with ``simulate.nve``
-at the same N, density, initial velocities and dt, calling its neighbour-list
-update every step (it rebuilds, like ours, only when a particle moved more
-than half the skin). Both start at 1.25 x the pairs needed; a run that
-overflows is re-allocated larger and re-timed (``reallocations``), so no
-timing comes from a run that dropped pairs. Compiled ``lax.scan`` rollouts, warm-up excluded,
-median of repeats. ``ratio_vs_jax_md`` = ours / JAX-MD particle-steps per s.
++-0.05 R, random velocities), periodic box, float32. Ours runs two variants on
+the cell list: the full model (normal spring-dashpot, tangential history with
+Coulomb limit, rotation, lubrication) and, like for like with JAX-MD, the
+normal spring-dashpot only (no friction, rotation, lubrication or walls). At
+N <= 2500 the full model also runs on all pairs. JAX-MD runs
+``soft_sphere_neighbor_list`` (sigma = 2R, list skin ``dr_threshold`` = 0.3 R
+like ours) with ``simulate.nve`` at the same N, density, initial velocities
+and dt, calling its neighbour-list update every step (it rebuilds, like ours,
+only when a particle moved more than half the skin). All start at 1.25 x the
+pairs needed; a run that overflows is re-allocated larger and re-timed
+(``reallocations``), so no timing comes from a run that dropped pairs.
+Compiled ``lax.scan`` rollouts, warm-up excluded. JAX-MD and our cell-list
+variants are timed in turns (``common.time_interleaved``), so a change in
+load hits all alike; ``ratio_vs_jax_md`` = ours / JAX-MD particle-steps per
+s, the median over rounds of the per-round ratio. Targets: normal-only >= 1.5
+at N = 2500 and 25000, full model >= 1 at every N.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import statistics
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from benchmarks.common import RESULTS, machine, time_compiled, write_json
+from benchmarks.common import RESULTS, machine, time_compiled, time_interleaved, write_json
 
 F32 = jnp.float32
 R, RHO, T_C = 1.0, 1.0, 1.0
@@ -44,7 +51,17 @@ def packing(n: int, seed: int = 0):
     return pos, vel, box
 
 
-def bench_ours(n: int, strategy: str, steps: int, repeats: int) -> dict:
+NORMAL_ONLY = dict(friction=False, rotation=False, lubrication=False, wall_contacts=False)
+TARGETS = {"normal": {2500: 1.5, 25000: 1.5}, "full": {250: 1.0, 2500: 1.0, 25000: 1.0}}
+
+
+def prepare_ours(
+    n: int, strategy: str, steps: int, variant: str = "full", count_builds: bool = True
+):
+    """``(roll, state, info)``: our compiled-rollout function, its initial state and the
+    list facts (no overflow after up to 3 reallocations; ``list_builds``, the
+    rebuilds in one rollout, when ``count_builds``). ``variant``: "full" or
+    "normal" (normal spring-dashpot only, no lubrication cut-off in the list)."""
     from ibmdem_jax.dem import DEMParams, Effects, make_dem_step, make_particles, run_substeps
     from ibmdem_jax.dem.pairs import neighbor_list_spec
     from ibmdem_jax.dem.space import make_space
@@ -53,17 +70,20 @@ def bench_ours(n: int, strategy: str, steps: int, repeats: int) -> dict:
     space = make_space([box] * 3, (True,) * 3, dtype=F32)
     p = make_particles(pos, R, RHO, vel=vel, dtype=F32)
     params = DEMParams(e_max=0.9, t_c=T_C, mu_c=0.3, mu=1e-3, dtype=F32)
-    eff = Effects(wall_contacts=False, lubrication=True)
+    if variant == "full":
+        eff, lub_cut = Effects(wall_contacts=False, lubrication=True), 0.25 * R
+    else:
+        eff, lub_cut = Effects(**NORMAL_ONLY), 0.0
     init_fn, step_fn = make_dem_step(eff, space)
-    pl = neighbor_list_spec(pos, p.radius, space, strategy=strategy, lub_cut=0.25 * R)
+    pl = neighbor_list_spec(pos, p.radius, space, strategy=strategy, lub_cut=lub_cut)
     need = int(pl.needed[0])
     cap = math.ceil(1.25 * need)  # JAX-MD's allocation policy: 1.25 x the pairs needed now
     for realloc in range(4):  # noqa: B007 (reported) -- on overflow grow 1.25 x seen, re-time
         if strategy == "cell":
-            pl = neighbor_list_spec(pos, p.radius, space, lub_cut=0.25 * R, capacity=cap)
+            pl = neighbor_list_spec(pos, p.radius, space, lub_cut=lub_cut, capacity=cap)
         state = init_fn(p, params, pl)
 
-        def roll(s):
+        def roll(s, step_fn=step_fn):
             return run_substeps(step_fn, s, params, None, None, DT, steps, unroll=UNROLL)[0]
 
         out = jax.jit(roll)(state)
@@ -71,18 +91,38 @@ def bench_ours(n: int, strategy: str, steps: int, repeats: int) -> dict:
         if ok:
             break
         cap = math.ceil(1.25 * int(out.pairs.needed[0]))
-    t = time_compiled(roll, state, repeats=repeats)
-    return {
-        "particle_steps_per_s": n * steps / t["median_s"],
+    info = {
         "no_overflow": ok,
         "reallocations": realloc,
         "pair_slots": int(pl.capacity),
         "pairs_needed_at_start": need if strategy == "cell" else int(pl.capacity),
-        **t,
     }
+    if strategy == "cell" and count_builds:
+
+        def probe(s0):
+            return run_substeps(
+                step_fn, s0, params, None, None, DT, steps, lambda q: jnp.sum(q.pairs.ref_pos)
+            )[1]
+
+        info["list_builds"] = _count_changes(jnp.sum(state.pairs.ref_pos), jax.jit(probe)(state))
+    return roll, state, info
 
 
-def bench_jax_md(n: int, steps: int, repeats: int) -> dict:
+def _count_changes(ref0, refs) -> int:
+    """Rebuilds in a rollout: steps whose list reference checksum changed."""
+    seq = np.concatenate([[float(ref0)], np.asarray(refs, float)])
+    return int(np.count_nonzero(np.diff(seq)))
+
+
+def bench_ours(n: int, strategy: str, steps: int, repeats: int, variant: str = "full") -> dict:
+    """Ours alone (``time_compiled``): used for all pairs, too slow to interleave."""
+    roll, state, info = prepare_ours(n, strategy, steps, variant)
+    t = time_compiled(roll, state, repeats=repeats)
+    return {"particle_steps_per_s": n * steps / t["median_s"], **info, **t}
+
+
+def prepare_jax_md(n: int, steps: int, count_builds: bool = True):
+    """``(roll, carry, info)`` for JAX-MD soft spheres + NVE (see the module doc)."""
     from jax_md import energy, simulate, space
 
     pos, vel, box = packing(n)
@@ -111,14 +151,84 @@ def bench_jax_md(n: int, steps: int, repeats: int) -> dict:
         if ok:
             break
         mult *= 1.5
-    t = time_compiled(roll, (st, nbrs), repeats=repeats)
-    return {
-        "particle_steps_per_s": n * steps / t["median_s"],
-        "no_overflow": ok,
-        "reallocations": realloc,
-        "pair_slots": int(nb.idx.shape[-1]),
-        **t,
+    info = {"no_overflow": ok, "reallocations": realloc, "pair_slots": int(nb.idx.shape[-1])}
+
+    def probe(carry, apply=apply):
+        def body(c, _):
+            s, nb = c
+            nb = nb.update(s.position)
+            return (apply(s, neighbor=nb), nb), jnp.sum(nb.reference_position)
+
+        return jax.lax.scan(body, carry, None, length=steps)[1]
+
+    info["list_builds"] = _count_changes(
+        jnp.sum(nbrs.reference_position), jax.jit(probe)((st, nbrs))
+    )
+    return roll, (st, nbrs), info
+
+
+def bench_jax_md(n: int, steps: int, repeats: int) -> dict:
+    """JAX-MD alone (``time_compiled``)."""
+    roll, carry, info = prepare_jax_md(n, steps)
+    t = time_compiled(roll, carry, repeats=repeats)
+    return {"particle_steps_per_s": n * steps / t["median_s"], **info, **t}
+
+
+def bench_interleaved(n: int, steps: int, repeats: int, count_builds: bool = True) -> dict:
+    """JAX-MD, ours full and ours normal-only (cell list), timed in turns."""
+    prep = {
+        "jax_md": prepare_jax_md(n, steps, count_builds),
+        "ours_cell": prepare_ours(n, "cell", steps, "full", count_builds),
+        "ours_cell_normal": prepare_ours(n, "cell", steps, "normal", count_builds),
     }
+    t = time_interleaved({k: (v[0], v[1]) for k, v in prep.items()}, repeats=repeats)
+    out = {}
+    for k, (_, _, info) in prep.items():
+        out[k] = {"particle_steps_per_s": n * steps / t[k]["median_s"], **info, **t[k]}
+    ref = t["jax_md"]["times_s"]
+    for k in ("ours_cell", "ours_cell_normal"):
+        paired = [a / b for a, b in zip(ref, t[k]["times_s"])]
+        out[k]["ratio_vs_jax_md"] = statistics.median(paired)
+    return out
+
+
+def summary_rows(results: dict) -> list[dict]:
+    """Flat rows ``{case, metric, value, target, met}`` for the suite's markdown table
+    (``target``/``met`` None where no target applies)."""
+    rows = []
+    for c in results["cases"]:
+        n = c["n"]
+        for key, variant in (("ours_cell", "full"), ("ours_cell_normal", "normal")):
+            if "ratio_vs_jax_md" not in c.get(key, {}):
+                continue
+            r = c[key]["ratio_vs_jax_md"]
+            tgt = TARGETS[variant].get(n)
+            rows.append(
+                {
+                    "case": f"N = {n}, {variant}" + (" model" if variant == "full" else "-only"),
+                    "metric": "ratio_vs_jax_md (cell list)",
+                    "value": r,
+                    "target": None if tgt is None else f">= {tgt}",
+                    "met": None if tgt is None else bool(r >= tgt),
+                }
+            )
+        for key, label in (
+            ("jax_md", "JAX-MD"),
+            ("ours_cell", "ours full, cell list"),
+            ("ours_cell_normal", "ours normal-only, cell list"),
+            ("ours_all", "ours full, all pairs"),
+        ):
+            if "particle_steps_per_s" in c.get(key, {}):
+                rows.append(
+                    {
+                        "case": f"N = {n}, {label}",
+                        "metric": "particle-steps/s",
+                        "value": c[key]["particle_steps_per_s"],
+                        "target": None,
+                        "met": None,
+                    }
+                )
+    return rows
 
 
 def main(argv: list[str]) -> dict:
@@ -127,7 +237,7 @@ def main(argv: list[str]) -> dict:
     ap.add_argument("--json", default=str(RESULTS / "dem.json"))
     args = ap.parse_args(argv)
     if args.quick:
-        sizes, repeats = [(250, 100), (2500, 20)], 3
+        sizes, repeats = [(250, 40), (2500, 16)], 3
     else:
         sizes, repeats = [(250, 400), (2500, 100), (25000, 20)], 5
     results = {
@@ -137,42 +247,47 @@ def main(argv: list[str]) -> dict:
         "scan_unroll": UNROLL,
         "cases": [],
     }
-    head = f"{'N':>6s} {'ours all-pairs':>16s} {'ours cell-list':>16s} {'jax-md':>12s}"
-    print(head + "  ratio(cell) ratio(all)")
+    print(
+        f"{'N':>6s} {'jax-md':>10s} {'ours full':>10s} {'ours normal':>11s} "
+        f"{'ours all':>10s}  ratio(full) ratio(normal)"
+    )
     for n, steps in sizes:
-        case = {"n": n, "steps": steps}
-        case["jax_md"] = bench_jax_md(n, steps, repeats)
-        case["ours_cell"] = bench_ours(n, "cell", steps, repeats)
-        if n <= ALL_PAIRS_MAX_N:
-            case["ours_all"] = bench_ours(n, "all", max(2, steps // (n // 250)), repeats)
+        case = {"n": n, "steps": steps, **bench_interleaved(n, steps, repeats, not args.quick)}
+        if n <= ALL_PAIRS_MAX_N and not args.quick:
+            s_all = max(2, steps // (n // 250))
+            case["ours_all"] = bench_ours(n, "all", s_all, max(2, repeats // 2))
+            case["ours_all"]["ratio_vs_jax_md"] = (
+                case["ours_all"]["particle_steps_per_s"] / case["jax_md"]["particle_steps_per_s"]
+            )
         else:
             case["ours_all"] = {
-                "skipped": f"all pairs at N = {n} needs {n * (n - 1) // 2:.2e} pair "
+                "skipped": "--quick"
+                if n <= ALL_PAIRS_MAX_N
+                else f"all pairs at N = {n} needs {n * (n - 1) // 2:.2e} pair "
                 "slots (O(N^2) memory and time); use the cell list"
             }
-        ref = case["jax_md"]["particle_steps_per_s"]
-        for key in ("ours_cell", "ours_all"):
-            if "particle_steps_per_s" in case[key]:
-                case[key]["ratio_vs_jax_md"] = case[key]["particle_steps_per_s"] / ref
         results["cases"].append(case)
 
-        def fmt(c):
+        def fmt(c, w=10):
             if "particle_steps_per_s" in c:
-                return f"{c['particle_steps_per_s']:16.3e}"
-            return f"{'skipped':>16s}"
+                return f"{c['particle_steps_per_s']:{w}.3e}"
+            return f"{'skipped':>{w}s}"
 
-        ra = case["ours_all"].get("ratio_vs_jax_md")
         print(
-            f"{n:6d} {fmt(case['ours_all'])} {fmt(case['ours_cell'])} {ref:12.3e}  "
-            f"{case['ours_cell']['ratio_vs_jax_md']:10.3f} {'-' if ra is None else f'{ra:10.3f}'}",
+            f"{n:6d} {fmt(case['jax_md'])} {fmt(case['ours_cell'])} "
+            f"{fmt(case['ours_cell_normal'], 11)} {fmt(case['ours_all'])}  "
+            f"{case['ours_cell']['ratio_vs_jax_md']:11.3f} "
+            f"{case['ours_cell_normal']['ratio_vs_jax_md']:13.3f}",
             flush=True,
         )
-    c2500 = next((c for c in results["cases"] if c["n"] == 2500), None)
-    if c2500:
-        r = c2500["ours_cell"]["ratio_vs_jax_md"]
-        results["target_ratio_at_2500"] = {"target": 0.5, "measured": r, "met": r >= 0.5}
-        verdict = "met" if r >= 0.5 else "NOT met"
-        print(f"ratio_vs_jax_md at N = 2500 (cell list): {r:.3f} (target >= 0.5: {verdict})")
+    results["summary"] = summary_rows(results)
+    for row in results["summary"]:
+        if row["target"] is not None:
+            verdict = "met" if row["met"] else "NOT met"
+            print(
+                f"{row['case']}: {row['metric']} = {row['value']:.3f} "
+                f"(target {row['target']}: {verdict})"
+            )
     path = write_json(results, args.json)
     print(f"wrote {path}")
     return results
