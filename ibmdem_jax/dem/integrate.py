@@ -30,7 +30,7 @@ import jax.numpy as jnp
 
 from ..core.validate import is_concrete
 from .contact import normal_coeffs
-from .pair_terms import make_pair_terms, pair_load
+from .pair_terms import make_pair_terms, pair_geometry, pair_load
 from .pairs import PairList, all_pairs_list, update_pairs
 from .particles import DEMParams, Effects, Particles
 from .space import Space
@@ -168,8 +168,10 @@ def make_dem_step(effects: Effects, space: Space, walls: Walls | None = None):
         if diss_terms:
             if effects.lubrication:
                 load = jnp.zeros(p.n, p.vel.dtype)
-                if uses_pairs:
-                    load = load + pair_load(st, params, space)
+                if uses_pairs:  # one pair geometry for the load and the dissipation term
+                    geom = pair_geometry(st, space)
+                    load = load + pair_load(st, params, space, geom)
+                    ctx = eqx.tree_at(lambda c: c.pair_geom, ctx, geom, is_leaf=_none)
                 if has_walls:
                     load = load + wall_load(st, params, walls)
                 ctx = eqx.tree_at(lambda c: c.lub_load, ctx, load, is_leaf=lambda x: x is None)

@@ -61,9 +61,22 @@ def _geometry(state, space: Space, fields=()):
     return out
 
 
-def _accumulate(on_i, on_j, idx, n_p):
+def _materialise(comps):
+    """The components, each computed once into memory (a reduce over a stacked zero).
+
+    XLA:CPU fuses the producers of a concatenation into it and re-evaluates
+    every shared subexpression once per concatenated component; a reduce is
+    materialised instead. Worth it only when the components share much work."""
+    z = jnp.zeros_like(comps[0])
+    return tuple(jnp.sum(jnp.stack([c, z]), 0) for c in comps)
+
+
+def _accumulate(on_i, on_j, idx, n_p, materialise=False):
     """Per-pair values (tuples of (P,)) -> (N, c) sums: ``on_i`` onto the owners
-    idx[0], ``on_j`` onto the partners idx[1]; one scatter-add (sentinel dropped)."""
+    idx[0], ``on_j`` onto the partners idx[1]; one scatter-add (sentinel dropped).
+    ``materialise``: see :func:`_materialise` (same values)."""
+    if materialise:
+        on_i, on_j = _materialise(on_i), _materialise(on_j)
     vals = jnp.concatenate([jnp.stack(on_i, -1), jnp.stack(on_j, -1)], 0)
     rows = jnp.concatenate([idx[0], idx[1]])
     return jnp.zeros((n_p + 1, len(on_i)), vals.dtype).at[rows].add(vals)[:n_p]
@@ -73,12 +86,21 @@ def _reduced(ri, rj):
     return ri * rj / (ri + rj)
 
 
-def pair_load(state, params, space: Space):
-    """(N,) (1/m) x sum of tapered lubrication rates [1/s] over each particle's pair bonds."""
-    g = _geometry(state, space)
+def pair_load(state, params, space: Space, geom=None):
+    """(N,) (1/m) x sum of tapered lubrication rates [1/s] over each particle's pair bonds.
+
+    ``geom``: the :func:`_geometry` of ``state`` when already computed (the
+    dissipation term of the same step reuses it, see ``StepContext.pair_geom``)."""
+    g = _geometry(state, space) if geom is None else geom
     lub = lub_coeffs(params, _reduced(g["ri"], g["rj"]))
     c = jnp.where(g["valid"], lub_rate_tapered(g["h"], lub), 0.0)
     return _accumulate((c,), (c,), g["idx"], g["p"].n)[:, 0] * g["p"].inv_mass
+
+
+def pair_geometry(state, space: Space):
+    """The geometry the dissipation term needs (with both ends' velocities), to share
+    between :func:`pair_load` and the dissipation term of one step."""
+    return _geometry(state, space, ("vel",))
 
 
 def _cross(a, b):
@@ -98,7 +120,7 @@ def make_pair_terms(space: Space, effects: Effects):
 
     def dissipation(state, params, ctx):
         """Implicit dashpot + eq. (6) impulse J over the drift, returned as J/dt."""
-        g = _geometry(state, space, ("vel",))
+        g = pair_geometry(state, space) if ctx.pair_geom is None else ctx.pair_geom
         p, i, j, nrm, h = g["p"], g["i"], g["j"], g["n"], g["h"]
         w = jnp.where(g["valid"], g["winv"], 1.0)
         m_eff = 1.0 / w
@@ -126,7 +148,8 @@ def make_pair_terms(space: Space, effects: Effects):
             aux = jnp.where(g["valid"], jd / ctx.dt, 0.0)
             aux = jnp.stack([0.5 * spring[0] * jnp.maximum(-h, 0.0) + aux, aux], -1)
         f = tuple(imp * c for c in nrm)
-        return TermOut(_accumulate(f, tuple(-c for c in f), g["idx"], p.n), None, None, aux)
+        f_j = tuple(-c for c in f)
+        return TermOut(_accumulate(f, f_j, g["idx"], p.n, lubricate), None, None, aux)
 
     def contact(state, params, ctx):
         """Spring k delta n, friction with history, torques."""
@@ -164,8 +187,10 @@ def make_pair_terms(space: Space, effects: Effects):
                     tuple(-c for c in f) + tuple(rj * c for c in t_unit),
                     idx,
                     p.n,
+                    True,
                 )
                 return TermOut(fo[:, :d], fo[:, d:], hist)
-        return TermOut(_accumulate(f, tuple(-c for c in f), idx, p.n), torque, hist)
+        f_j = tuple(-c for c in f)
+        return TermOut(_accumulate(f, f_j, idx, p.n, effects.friction), torque, hist)
 
     return dissipation, (contact if contacts else None)

@@ -32,7 +32,10 @@ class StepContext(eqx.Module):
     force (N, d) [N] / torque (N, 3) [N m], mass-specific normal coefficients
     ``khat`` [1/s^2] and ``ghat`` [1/s], the lubrication load (N,) [1/s] or
     None, and the ``aux`` of the implicit pair / wall terms of this step
-    (``pair_dashpot`` (P, 2), ``wall_dashpot`` (N, W, 2) [N]) or None."""
+    (``pair_dashpot`` (P, 2), ``wall_dashpot`` (N, W, 2) [N]) or None, and
+    ``pair_geom``, the pair geometry at the step's start positions (a dict of
+    (P,) arrays, ``pair_terms.pair_geometry``) when the step computed it
+    already, else None (the dissipation term then computes it)."""
 
     dt: jax.Array
     ext_force: jax.Array
@@ -42,6 +45,7 @@ class StepContext(eqx.Module):
     lub_load: jax.Array | None = None
     pair_dashpot: jax.Array | None = None
     wall_dashpot: jax.Array | None = None
+    pair_geom: dict | None = None
 
 
 def external_term(state, params, ctx) -> TermOut:
