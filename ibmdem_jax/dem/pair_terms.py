@@ -61,6 +61,12 @@ def _geometry(state, space: Space, fields=()):
     return out
 
 
+# Above this many pair slots the materialised components no longer stay in cache
+# and re-evaluating them is cheaper than their memory traffic (measured on CPU:
+# +20 % for the full model at P ~ 9e3, -20 % at P ~ 9e4). Static: shapes decide.
+MATERIALISE_MAX_PAIRS = 32768
+
+
 def _materialise(comps):
     """The components, each computed once into memory (a reduce over a stacked zero).
 
@@ -74,8 +80,9 @@ def _materialise(comps):
 def _accumulate(on_i, on_j, idx, n_p, materialise=False):
     """Per-pair values (tuples of (P,)) -> (N, c) sums: ``on_i`` onto the owners
     idx[0], ``on_j`` onto the partners idx[1]; one scatter-add (sentinel dropped).
-    ``materialise``: see :func:`_materialise` (same values)."""
-    if materialise:
+    ``materialise``: see :func:`_materialise` (same values; applied up to
+    ``MATERIALISE_MAX_PAIRS`` slots)."""
+    if materialise and idx.shape[1] <= MATERIALISE_MAX_PAIRS:
         on_i, on_j = _materialise(on_i), _materialise(on_j)
     vals = jnp.concatenate([jnp.stack(on_i, -1), jnp.stack(on_j, -1)], 0)
     rows = jnp.concatenate([idx[0], idx[1]])
