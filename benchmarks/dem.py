@@ -161,9 +161,9 @@ def prepare_jax_md(n: int, steps: int, count_builds: bool = True):
 
         return jax.lax.scan(body, carry, None, length=steps)[1]
 
-    info["list_builds"] = _count_changes(
-        jnp.sum(nbrs.reference_position), jax.jit(probe)((st, nbrs))
-    )
+    if count_builds:
+        refs = jax.jit(probe)((st, nbrs))
+        info["list_builds"] = _count_changes(jnp.sum(nbrs.reference_position), refs)
     return roll, (st, nbrs), info
 
 
