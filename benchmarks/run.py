@@ -8,6 +8,9 @@
     python benchmarks/run.py gradient [--quick] [--json FILE]
     python benchmarks/run.py fit_gondret [--quick] [--tiers ode,axisymmetric] [--json FILE]
     python benchmarks/run.py tier_gap [--quick] [--json FILE]
+    python benchmarks/run.py coupled  [--quick] [--json FILE]
+    python benchmarks/run.py scaling  [--quick] [--json FILE]
+    python benchmarks/run.py compile_time [--quick] [--json FILE]
 
 Timings use compiled ``lax.scan`` rollouts, warm-up excluded, median of
 several repeats. Results go to ``benchmarks/results/`` unless ``--json`` says
@@ -31,6 +34,9 @@ SUITES = (
     "gradient",
     "fit_gondret",
     "tier_gap",
+    "coupled",
+    "scaling",
+    "compile_time",
 )
 
 

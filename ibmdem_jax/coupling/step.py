@@ -292,7 +292,9 @@ def make_coupled_step(
             # first pass: the forcing increment enters the Crank-Nicolson solve
             zero = tuple(jnp.zeros_like(c) for c in u_star)
             du, i_f1, i_t1 = force(zero, u_pred)
-            du = helmholtz.solve(du, 0.5 * dt_stage * fprm.nu)
+            du = jax.named_call(helmholtz.solve, name="ibm_implicit_solve")(
+                du, 0.5 * dt_stage * fprm.nu
+            )
             u_star = tuple(c + e for c, e in zip(u_star, du))
             u_pred = tuple(c + e for c, e in zip(u_pred, du))
         u_new, i_f, i_t = force(u_star, u_pred)
