@@ -60,6 +60,7 @@ STAGES = {
     "navier_stokes_ab2": "fluid_other",
     "ibm_forcing": "ibm_forcing",
     "ibm_implicit_solve": "ibm_implicit_solve",
+    "ibm_windows": "ibm_windows",
     "internal_momentum": "internal_momentum",
     "force_integration": "force_integration",
     "hydro_force": "force_integration",
@@ -75,6 +76,7 @@ GROUPS = {
     "fluid_other": "fluid",
     "ibm_forcing": "ibm",
     "ibm_implicit_solve": "ibm",
+    "ibm_windows": "ibm",
     "internal_momentum": "ibm",
     "force_integration": "dem",
     "dem_substeps": "dem",
@@ -203,6 +205,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--quick", action="store_true", help="3D rebound D/dx 10, bed D/dx 5")
     ap.add_argument("--json", default=str(RESULTS / "coupled.json"))
     ap.add_argument("--repeats", type=int, default=None)
+    ap.add_argument("--cases", default="rebound_3d,rebound_axisymmetric,inclined_plane")
     args = ap.parse_args(argv)
     quick = args.quick
     repeats = args.repeats or (3 if quick else 5)
@@ -213,6 +216,8 @@ def main(argv=None) -> dict:
     ]
     rows = []
     for name, build, k in cases:
+        if name not in args.cases.split(","):
+            continue
         r = bench_case(name, build(), k, repeats)
         _print(r)
         rows.append(r)

@@ -117,7 +117,8 @@ from ..dem.particles import Particles as DEMParticles
 from ..fluid import FluidParams, FluidState, navier_stokes
 from ..fluid.operators import gradient
 from ..fluid.poisson import HelmholtzSolver
-from ..ibm import direct_forcing, hydro_force, window_size
+from ..ibm import hydro_force, window_size
+from ..ibm.forcing import apply_forcing, forcing_weights, particle_windows
 from ..ibm.volume import DEFAULT_WIDTH
 from .models import (
     ForcingModel,
@@ -266,27 +267,17 @@ def make_coupled_step(
 
     def corr(u_star, fprm, dt_stage, ctx):
         """IBM direct forcing of every particle; returns ``(u, (I_F, I_T))``."""
-        p, p_prev = ctx
+        p, p_prev, win = ctx
         u_pred = u_star
         if pressure_predictor:
             g = gradient(p_prev, grid)
             u_pred = tuple(c - dt_stage * gc / fprm.rho for c, gc in zip(u_star, g))
         kappa = forcing.kappa(grid, dt_stage, fprm.nu, p)
+        beta = forcing_weights(grid, win, W, kappa, None, p.pos.shape[0] > 1)
 
         def force(u, up):
-            return direct_forcing(
-                grid,
-                u,
-                dt_stage,
-                p.pos,
-                p.vel,
-                p.omega,
-                p.radius,
-                W=W,
-                width=width,
-                u_pred=up,
-                kappa=kappa,
-            )
+            args = (grid, win, beta, u, dt_stage, p.pos, p.vel, p.omega, p.radius)
+            return apply_forcing(*args, W=W, u_pred=up)
 
         if implicit_forcing:
             # first pass: the forcing increment enters the Crank-Nicolson solve
@@ -317,21 +308,10 @@ def make_coupled_step(
         return inertia.dem_particles(p, params.rho_p, params.fluid.rho)
 
     @jax.named_call
-    def internal_momentum(u, p):
+    def internal_momentum(u, p, win):
         """(int alpha u dV, int alpha r x u dV) over each particle's window."""
-        z = jnp.zeros_like(p.vel)
-        _, m, l_ = direct_forcing(
-            grid,
-            u,
-            1.0,
-            p.pos,
-            z,
-            jnp.zeros_like(p.omega),
-            p.radius,
-            W=W,
-            width=width,
-            limit_overlap=False,
-        )
+        z, zw = jnp.zeros_like(p.vel), jnp.zeros_like(p.omega)
+        _, m, l_ = apply_forcing(grid, win, win.alpha, u, 1.0, p.pos, z, zw, p.radius, W=W)
         return -m, -l_
 
     def init_fn(u0: tuple, particles: DEMParticles, params: CoupledParams, pairs=None):
@@ -347,7 +327,8 @@ def make_coupled_step(
 
     def step_fn(state: CoupledState, params: CoupledParams) -> CoupledState:
         p = state.particles
-        fluid, aux = fluid_step(state.fluid, params.fluid, (p, state.fluid.p))
+        win = jax.named_call(particle_windows, name="ibm_windows")(grid, p.pos, p.radius, W, width)
+        fluid, aux = fluid_step(state.fluid, params.fluid, (p, state.fluid.p, win))
         i_f = sum(a[1][0][0] * a[0] for a in aux) / dt
         i_t = sum(a[1][0][1] * a[0] for a in aux) / dt
         rho = params.fluid.rho
@@ -360,8 +341,8 @@ def make_coupled_step(
             return CoupledState(fluid, dem, force, torque, drag, p.vel, p.vel, p.vel)
         dmom = None
         if inertia.needs_internal_momentum:
-            m0, l0 = internal_momentum(state.fluid.u, p)
-            m1, l1 = internal_momentum(fluid.u, p)
+            m0, l0 = internal_momentum(state.fluid.u, p, win)
+            m1, l1 = internal_momentum(fluid.u, p, win)
             dmom = (m1 - m0, l1 - l0)
         held = jax.named_call(inertia.held_force, name="force_integration")(
             i_f, i_t, dmom, p, state.prev_vel, params, dt

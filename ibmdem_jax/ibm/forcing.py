@@ -40,21 +40,29 @@ masses). On an axisymmetric ``(r, z)`` grid each node is the ring
 ``2 pi r dr dz``; only the axial force is returned (the radial ring forces
 cancel) and the torque is zero.
 
-Everything is vmapped over particles on fixed-size windows (``volume.window``)
-and scattered back with ``.at[].add``; the cost is O(N W^d), not O(N n^d).
+Everything is vmapped over particles on fixed-size ``W^d`` windows, each one
+contiguous block of a padded copy of the field (``volume.block_window``,
+``pad_field``): read by one gather of whole blocks and added back by one
+scatter of whole blocks, folded onto the periodic images. The windows
+(indices, coordinates, volume fractions) depend on the positions only, so a
+step that forces several times builds them once (:func:`particle_windows`).
+The cost is O(N W^d + n^d), not O(N n^d).
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 
 from .volume import (
     DEFAULT_WIDTH,
-    gather_window,
-    local_fraction,
+    block_fraction,
+    gather_blocks,
     node_volumes,
-    scatter_windows,
+    pad_field,
+    scatter_blocks,
 )
 
 
@@ -99,6 +107,90 @@ def _torque_of(component: int, rel, fsum_x):
     return jnp.stack(t)
 
 
+class Windows(NamedTuple):
+    """The block windows of all particles, one entry per velocity component
+    (:func:`particle_windows`; positions fixed over a step, so built once).
+
+    ``start[a]`` (N, d) int32 block starts (``volume.block_window``);
+    ``rel[a]`` a tuple of d ``(N, W)`` relative coordinates [m]; ``alpha[a]``
+    ``(N, W, ..., W)`` volume fractions (0 on invalid nodes).
+    """
+
+    start: tuple
+    rel: tuple
+    alpha: tuple
+
+
+def particle_windows(grid, pos, radius, W: int, width: float = DEFAULT_WIDTH) -> Windows:
+    """:class:`Windows` of the particles at ``pos`` (N, d) [m], ``radius`` (N,) [m]."""
+    start, rel, alpha = [], [], []
+    for a in range(grid.ndim):
+        s, r, al = jax.vmap(lambda c, rr, a=a: block_fraction(grid, a, c, rr, W, width))(
+            pos, radius
+        )
+        start.append(s)
+        rel.append(r)
+        alpha.append(al)
+    return Windows(tuple(start), tuple(rel), tuple(alpha))
+
+
+def _per_particle(x, d):
+    return x.reshape((-1,) + (1,) * d)
+
+
+def forcing_weights(grid, windows: Windows, W: int, kappa=None, active=None, limit_overlap=True):
+    """Per-component weights ``beta`` (N, W, ..., W) of :func:`direct_forcing`:
+    ``alpha`` or the penalised weight (``kappa`` (N,)), times the overlap
+    factor ``1 / max(1, sum_p beta_p)`` when ``limit_overlap`` (static)."""
+    d = grid.ndim
+    out = []
+    for a in range(d):
+        al = windows.alpha[a]
+        beta = al if kappa is None else penalised_weight(al, _per_particle(kappa, d))
+        if limit_overlap:
+            start = windows.start[a]
+            b_act = beta if active is None else beta * _per_particle(active, d)
+            zero = jnp.zeros(grid.shape, beta.dtype)
+            total = scatter_blocks(zero, grid, start, b_act, W)
+            cover = gather_blocks(pad_field(total, grid, W), start, W)
+            beta = beta / jnp.maximum(cover, 1.0)
+        out.append(beta)
+    return tuple(out)
+
+
+def apply_forcing(
+    grid, windows, beta, u_star, dt, pos, vel, omega, radius, *, W, u_pred=None, active=None
+):
+    """``(u_new, I_F, I_T)`` of :func:`direct_forcing` from precomputed
+    :class:`Windows` and weights (:func:`forcing_weights`)."""
+    d = grid.ndim
+    axi = grid.axisymmetric
+    u_pred = u_star if u_pred is None else u_pred
+    act = jnp.ones_like(radius) if active is None else active
+    out, i_f, i_t = [], [], 0.0
+    for a in range(d):
+        start, rel = windows.start[a], windows.rel[a]
+        seen = gather_blocks(pad_field(u_pred[a], grid, W), start, W)
+
+        def one(rl, v, w, c, r, b, g, a=a):
+            up = rigid_velocity(a, rl, v, jnp.zeros_like(w) if axi else w)
+            du = b * (up - g)  # = dt f
+            dvol = du * node_volumes(grid, rl, c, r)
+            fx = []
+            for k in range(d):
+                shape = [1] * d
+                shape[k] = W
+                fx.append(jnp.sum(dvol * rl[k].reshape(shape)) / dt)
+            return du, jnp.sum(dvol) / dt, _torque_of(a, rl, fx)
+
+        du, fsum, tq = jax.vmap(one)(rel, vel, omega, pos, radius, beta[a], seen)
+        out.append(scatter_blocks(u_star[a], grid, start, du * _per_particle(act, d), W))
+        # (r, z): the rings' radial forces cancel and there is no torque
+        i_f.append(fsum * act * (0.0 if axi and a == 0 else 1.0))
+        i_t = i_t + tq * act[:, None] * (0.0 if axi else 1.0)
+    return tuple(out), jnp.stack(i_f, axis=-1), i_t
+
+
 def direct_forcing(
     grid,
     u_star: tuple,
@@ -114,6 +206,7 @@ def direct_forcing(
     active=None,
     kappa=None,
     limit_overlap: bool = True,
+    windows: Windows | None = None,
 ):
     """Apply the direct forcing of all particles to ``u_star``.
 
@@ -138,59 +231,20 @@ def direct_forcing(
             weighted mean of the particles' rigid velocities instead of being
             over-corrected (``sum beta > 2`` amplifies ``u~`` at every step).
             Nodes covered by one particle are unchanged.
+        windows: the particles' :class:`Windows` at ``pos`` (default: built
+            here); a step that forces several times at the same positions
+            builds them once.
 
     Returns:
         ``(u_new, I_F, I_T)``: the forced velocity, ``int f dV`` (N, d) and
         ``int r x f dV`` (N, 3) (module doc; units m^4/s^2, m^5/s^2).
     """
-    d = grid.ndim
-    axi = grid.axisymmetric
-    u_pred = u_star if u_pred is None else u_pred
-    act = jnp.ones_like(radius) if active is None else active
-    out, i_f, i_t = [], [], 0.0
-    for a in range(d):
-        ua = u_pred[a]
-
-        def one(c, v, w, r, k, sc=None, a=a, ua=ua):
-            idx, rel, alpha = local_fraction(grid, a, c, r, W, width)
-            up = rigid_velocity(a, rel, v, jnp.zeros_like(w) if axi else w)
-            beta = alpha if kappa is None else penalised_weight(alpha, k)
-            if sc is not None:
-                beta = beta * sc
-            du = beta * (up - gather_window(ua, idx))  # = dt f
-            dvol = du * node_volumes(grid, rel, c, r)
-            fsum = jnp.sum(dvol) / dt
-            fx = []
-            for b in range(d):
-                shape = [1] * d
-                shape[b] = W
-                fx.append(jnp.sum(dvol * rel[b].reshape(shape)) / dt)
-            return idx, du, fsum, _torque_of(a, rel, fx)
-
-        kap = jnp.zeros_like(radius) if kappa is None else kappa
-        args = (pos, vel, omega, radius, kap)
-        if limit_overlap and pos.shape[0] > 1:
-            args = args + (_overlap_scale(grid, a, pos, radius, kap, act, W, width, kappa),)
-        idx, du, fsum, tq = jax.vmap(one)(*args)
-        du = du * act.reshape((-1,) + (1,) * d)
-        out.append(scatter_windows(u_star[a], idx, du))
-        # (r, z): the rings' radial forces cancel and there is no torque
-        i_f.append(fsum * act * (0.0 if axi and a == 0 else 1.0))
-        i_t = i_t + tq * act[:, None] * (0.0 if axi else 1.0)
-    return tuple(out), jnp.stack(i_f, axis=-1), i_t
-
-
-def _overlap_scale(grid, a, pos, radius, kap, act, W, width, kappa):
-    """(N, W^d) window factors ``1 / max(1, sum_p beta_p)`` (see ``limit_overlap``)."""
-
-    def weight(c, r, k):
-        idx, _, alpha = local_fraction(grid, a, c, r, W, width)
-        return idx, alpha if kappa is None else penalised_weight(alpha, k)
-
-    idx, beta = jax.vmap(weight)(pos, radius, kap)
-    beta = beta * act.reshape((-1,) + (1,) * grid.ndim)
-    total = scatter_windows(jnp.zeros(grid.shape, beta.dtype), idx, beta)
-    return 1.0 / jnp.maximum(jax.vmap(gather_window, in_axes=(None, 0))(total, idx), 1.0)
+    win = particle_windows(grid, pos, radius, W, width) if windows is None else windows
+    lim = limit_overlap and pos.shape[0] > 1
+    beta = forcing_weights(grid, win, W, kappa, active, lim)
+    return apply_forcing(
+        grid, win, beta, u_star, dt, pos, vel, omega, radius, W=W, u_pred=u_pred, active=active
+    )
 
 
 def penalised_weight(alpha, kappa):

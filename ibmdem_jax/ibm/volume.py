@@ -190,3 +190,99 @@ def gather_window(field, idx):
         shape[a] = ia.shape[0]
         grids.append(ia.reshape(shape))
     return field[tuple(grids)]
+
+
+def block_window(grid, component, centre, W: int):
+    """The window of :func:`window` as one ``W^d`` block of a padded field.
+
+    Returns ``(start, rel, valid)``: ``start`` a ``(d,)`` int32 array, the
+    block's first node in the coordinates of :func:`pad_field` (the same nodes
+    as :func:`window`, wrapped on periodic axes); ``rel``, ``valid`` as in
+    :func:`window`. On a wall-bounded axis the start is clipped to
+    ``[-W, n]`` so the block stays inside the padding (a centre more than
+    ``W/2`` cells beyond a wall; its nodes are all invalid).
+    """
+    off = grid.offset(component)
+    start, rel, valid = [], [], []
+    for a, (n, h, o) in enumerate(zip(grid.shape, grid.spacing, off)):
+        c = jax.lax.stop_gradient(centre[a])
+        i0 = jnp.floor(c / h - o - 0.5 * (W - 1)).astype(jnp.int32)
+        if grid.periodic(a):
+            start.append(jnp.mod(i0, n))
+        else:
+            i0 = jnp.clip(i0, -W, n)
+            start.append(i0 + W)
+        i = i0 + jnp.arange(W, dtype=jnp.int32)
+        rel.append((i.astype(centre.dtype) + o) * h - centre[a])
+        if grid.periodic(a):
+            valid.append(jnp.ones((W,), centre.dtype))
+        else:
+            top = n - 1 if component == a else n  # face n-1 lies on the upper wall
+            valid.append(((i >= 0) & (i < top)).astype(centre.dtype))
+    return jnp.stack(start), tuple(rel), tuple(valid)
+
+
+def pad_field(field, grid, W: int):
+    """``field`` padded for :func:`gather_blocks`: ``W`` wrapped nodes after the
+    end of a periodic axis (``n + W``), ``W`` zeros on both sides of a
+    wall-bounded one (``n + 2 W``)."""
+    for a, n in enumerate(grid.shape):
+        if grid.periodic(a):
+            wrap = jnp.take(field, jnp.arange(W) % n, axis=a)
+            field = jnp.concatenate([field, wrap], axis=a)
+        else:
+            pad = [(0, 0)] * field.ndim
+            pad[a] = (W, W)
+            field = jnp.pad(field, pad)
+    return field
+
+
+def fold_padded(padded, grid, W: int):
+    """Inverse of :func:`pad_field` for sums: the padded field's nodes added back
+    onto ``grid.shape`` (wrapped nodes onto their periodic images; the padding
+    of a wall-bounded axis, where every contribution is zero, dropped)."""
+    for a, n in enumerate(grid.shape):
+        if grid.periodic(a):
+            length = padded.shape[a]
+            out = jax.lax.slice_in_dim(padded, 0, n, axis=a)
+            for s in range(n, length, n):
+                piece = jax.lax.slice_in_dim(padded, s, min(s + n, length), axis=a)
+                pad = [(0, 0)] * padded.ndim
+                pad[a] = (0, n - piece.shape[a])
+                out = out + jnp.pad(piece, pad)
+            padded = out
+        else:
+            padded = jax.lax.slice_in_dim(padded, W, W + n, axis=a)
+    return padded
+
+
+def gather_blocks(padded, start, W: int):
+    """``(N, W, ..., W)`` blocks of a :func:`pad_field` field at ``start`` (N, d)."""
+    d = padded.ndim
+    return jax.vmap(lambda s: jax.lax.dynamic_slice(padded, tuple(s), (W,) * d))(start)
+
+
+def scatter_blocks(field, grid, start, values, W: int):
+    """``field`` plus the ``(N, W, ..., W)`` blocks ``values`` at ``start`` (N, d):
+    one scatter-add of whole blocks into a padded zero field, folded back
+    (:func:`fold_padded`). Same sum as :func:`scatter_windows`."""
+    d = grid.ndim
+    shape = tuple(n + (W if grid.periodic(a) else 2 * W) for a, n in enumerate(grid.shape))
+    dnums = jax.lax.ScatterDimensionNumbers(
+        update_window_dims=tuple(range(1, d + 1)),
+        inserted_window_dims=(),
+        scatter_dims_to_operand_dims=tuple(range(d)),
+    )
+    acc = jax.lax.scatter_add(jnp.zeros(shape, values.dtype), start, values, dnums)
+    return field + fold_padded(acc, grid, W).astype(field.dtype)
+
+
+def block_fraction(grid, component, centre, radius, W: int, width: float = DEFAULT_WIDTH):
+    """:func:`local_fraction` on a block window: ``(start, rel, alpha)``."""
+    start, rel, valid = block_window(grid, component, centre, W)
+    w = width * min(grid.spacing)
+    r2 = _outer([x * x for x in rel], jnp.add)
+    axi = grid.axisymmetric
+    dim, h_axis = (3, grid.spacing[0]) if axi else (grid.ndim, 0.0)
+    alpha = smoothed_fraction(r2, radius, w, dim, h_axis) * _outer(list(valid), jnp.multiply)
+    return start, rel, alpha
