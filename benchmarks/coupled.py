@@ -196,7 +196,8 @@ def _print(r: dict) -> None:
     for s, ms in r["stages_ms"].items():
         print(f"    {s:20s} {ms:9.3f} ms  {100 * r['stage_shares'][s]:5.1f} %")
     print(
-        f"    {'sum of op times':20s} {r['profile_op_ms_per_step']:9.3f} ms (wall {r['step_ms']:.3f})"
+        f"    {'sum of op times':20s} {r['profile_op_ms_per_step']:9.3f} ms "
+        f"(wall {r['step_ms']:.3f})"
     )
 
 
