@@ -43,7 +43,10 @@ cancel) and the torque is zero.
 Everything is vmapped over particles on fixed-size ``W^d`` windows, each one
 contiguous block of a padded copy of the field (``volume.block_window``,
 ``pad_field``): read by one gather of whole blocks and added back by one
-scatter of whole blocks, folded onto the periodic images. The windows
+scatter of whole blocks, folded onto the periodic images; when the windows
+hold fewer nodes than the grid (a few particles on a large grid) they are
+read and added node by node instead, through flat indices, which makes no
+full-grid temporary (``volume.use_blocks``). The windows
 (indices, coordinates, volume fractions) depend on the positions only, so a
 step that forces several times builds them once (:func:`particle_windows`).
 The cost is O(N W^d + n^d), not O(N n^d).
@@ -59,10 +62,12 @@ import jax.numpy as jnp
 from .volume import (
     DEFAULT_WIDTH,
     block_fraction,
+    flat_indices,
     gather_blocks,
     node_volumes,
     pad_field,
     scatter_blocks,
+    use_blocks,
 )
 
 
@@ -119,11 +124,19 @@ class Windows(NamedTuple):
     start: tuple
     rel: tuple
     alpha: tuple
+    flat: tuple | None = None
 
 
-def particle_windows(grid, pos, radius, W: int, width: float = DEFAULT_WIDTH) -> Windows:
-    """:class:`Windows` of the particles at ``pos`` (N, d) [m], ``radius`` (N,) [m]."""
-    start, rel, alpha = [], [], []
+def particle_windows(
+    grid, pos, radius, W: int, width: float = DEFAULT_WIDTH, blocks: bool | None = None
+) -> Windows:
+    """:class:`Windows` of the particles at ``pos`` (N, d) [m], ``radius`` (N,) [m].
+
+    ``blocks`` (static; default ``volume.use_blocks``): access the windows as
+    whole blocks of a padded field, or node by node through flat indices
+    (``flat``: d arrays (N, W, ..., W) int32); the sums are the same."""
+    blocks = use_blocks(grid, pos.shape[0], W) if blocks is None else blocks
+    start, rel, alpha, flat = [], [], [], []
     for a in range(grid.ndim):
         s, r, al = jax.vmap(lambda c, rr, a=a: block_fraction(grid, a, c, rr, W, width))(
             pos, radius
@@ -131,7 +144,24 @@ def particle_windows(grid, pos, radius, W: int, width: float = DEFAULT_WIDTH) ->
         start.append(s)
         rel.append(r)
         alpha.append(al)
-    return Windows(tuple(start), tuple(rel), tuple(alpha))
+        if not blocks:
+            flat.append(jax.vmap(lambda st: flat_indices(grid, st, W))(s))
+    return Windows(tuple(start), tuple(rel), tuple(alpha), None if blocks else tuple(flat))
+
+
+def _gather(grid, windows: Windows, a: int, field, W: int):
+    """``field`` on the windows of component ``a``: (N, W, ..., W)."""
+    if windows.flat is None:
+        return gather_blocks(pad_field(field, grid, W), windows.start[a], W)
+    return field.reshape(-1)[windows.flat[a]]
+
+
+def _scatter(grid, windows: Windows, a: int, field, values, W: int):
+    """``field`` plus ``values`` (N, W, ..., W) added on the windows of ``a``."""
+    if windows.flat is None:
+        return scatter_blocks(field, grid, windows.start[a], values, W)
+    flat = field.reshape(-1).at[windows.flat[a].reshape(-1)].add(values.reshape(-1))
+    return flat.reshape(field.shape)
 
 
 def _per_particle(x, d):
@@ -148,11 +178,9 @@ def forcing_weights(grid, windows: Windows, W: int, kappa=None, active=None, lim
         al = windows.alpha[a]
         beta = al if kappa is None else penalised_weight(al, _per_particle(kappa, d))
         if limit_overlap:
-            start = windows.start[a]
             b_act = beta if active is None else beta * _per_particle(active, d)
-            zero = jnp.zeros(grid.shape, beta.dtype)
-            total = scatter_blocks(zero, grid, start, b_act, W)
-            cover = gather_blocks(pad_field(total, grid, W), start, W)
+            total = _scatter(grid, windows, a, jnp.zeros(grid.shape, beta.dtype), b_act, W)
+            cover = _gather(grid, windows, a, total, W)
             beta = beta / jnp.maximum(cover, 1.0)
         out.append(beta)
     return tuple(out)
@@ -169,8 +197,8 @@ def apply_forcing(
     act = jnp.ones_like(radius) if active is None else active
     out, i_f, i_t = [], [], 0.0
     for a in range(d):
-        start, rel = windows.start[a], windows.rel[a]
-        seen = gather_blocks(pad_field(u_pred[a], grid, W), start, W)
+        rel = windows.rel[a]
+        seen = _gather(grid, windows, a, u_pred[a], W)
 
         def one(rl, v, w, c, r, b, g, a=a):
             up = rigid_velocity(a, rl, v, jnp.zeros_like(w) if axi else w)
@@ -184,7 +212,7 @@ def apply_forcing(
             return du, jnp.sum(dvol) / dt, _torque_of(a, rl, fx)
 
         du, fsum, tq = jax.vmap(one)(rel, vel, omega, pos, radius, beta[a], seen)
-        out.append(scatter_blocks(u_star[a], grid, start, du * _per_particle(act, d), W))
+        out.append(_scatter(grid, windows, a, u_star[a], du * _per_particle(act, d), W))
         # (r, z): the rings' radial forces cancel and there is no torque
         i_f.append(fsum * act * (0.0 if axi and a == 0 else 1.0))
         i_t = i_t + tq * act[:, None] * (0.0 if axi else 1.0)

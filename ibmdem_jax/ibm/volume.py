@@ -286,3 +286,26 @@ def block_fraction(grid, component, centre, radius, W: int, width: float = DEFAU
     dim, h_axis = (3, grid.spacing[0]) if axi else (grid.ndim, 0.0)
     alpha = smoothed_fraction(r2, radius, w, dim, h_axis) * _outer(list(valid), jnp.multiply)
     return start, rel, alpha
+
+
+def flat_indices(grid, start, W: int):
+    """``(W, ..., W)`` int32 flat indices into ``grid.shape`` of the nodes of a
+    block window at ``start`` (one particle's, :func:`block_window`): the
+    node-by-node form of the block (wrapped on periodic axes, clipped at
+    walls, where the fraction is zero)."""
+    flat = None
+    for a, n in enumerate(grid.shape):
+        j = jnp.arange(W, dtype=jnp.int32)
+        i = jnp.mod(start[a] + j, n) if grid.periodic(a) else jnp.clip(start[a] - W + j, 0, n - 1)
+        shape = [1] * grid.ndim
+        shape[a] = W
+        i = i.reshape(shape)
+        flat = i if flat is None else flat * n + i
+    return flat
+
+
+def use_blocks(grid, n_particles: int, W: int) -> bool:
+    """Static choice of the window access: whole blocks of a padded copy of the
+    field (a few full-grid passes per access, fast per node) when the windows
+    hold at least as many nodes as the grid, node by node otherwise."""
+    return n_particles * W**grid.ndim >= math.prod(grid.shape)

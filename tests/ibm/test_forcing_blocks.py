@@ -1,5 +1,5 @@
-"""The block-window forcing (one gather and one scatter of whole W^d blocks of a
-padded field) equals the per-node formula it replaces.
+"""The window forcing (whole W^d blocks of a padded field, or flat node
+indices, built once per step) equals the per-node formula it replaces.
 
 ``reference_forcing`` below is the per-node form: every window node indexed
 on its own (``volume.local_fraction``: wrapped on periodic axes, clipped and
@@ -16,7 +16,7 @@ import pytest
 
 from ibmdem_jax.fluid import StaggeredGrid
 from ibmdem_jax.ibm import direct_forcing, local_fraction, rigid_velocity, window_size
-from ibmdem_jax.ibm.forcing import _torque_of, penalised_weight, penalty_kappa
+from ibmdem_jax.ibm.forcing import _torque_of, particle_windows, penalised_weight, penalty_kappa
 from ibmdem_jax.ibm.volume import (
     fold_padded,
     gather_window,
@@ -109,9 +109,13 @@ def _case(kind):
 @pytest.mark.parametrize("kind", ["3d", "2d", "axi"])
 @pytest.mark.parametrize("penalised", [False, True])
 @pytest.mark.parametrize("limit", [False, True])
-def test_block_forcing_equals_per_node_reference(kind, penalised, limit):
+@pytest.mark.parametrize("blocks", [True, False])
+def test_block_forcing_equals_per_node_reference(kind, penalised, limit, blocks):
+    """Both window accesses (whole blocks, flat indices) against the reference."""
     g, pos, vel, omega, r, u, up = _case(kind)
     W = window_size(g, float(r.max()))
+    win = particle_windows(g, pos, r, W, blocks=blocks)
+    assert (win.flat is None) == blocks
     dt = 0.01
     kappa = penalty_kappa(g, dt, 0.5, vel, omega, r) if penalised else None
     lim = limit and pos.shape[0] > 1
