@@ -4,7 +4,7 @@
 
 Cases (float32, the scenes' own dt and DEM substeps):
 
-- ``rebound_3d``: one sphere at D/dx = 20 (``--quick``: 10) in the 3D
+- ``rebound_3d``: one sphere at D/dx = 20 (``--quick``: 8) in the 3D
   geometry of the rebound scene (the Gondret St = 152 case of
   ``benchmarks/accuracy_cases.py``: 4 D x 4 D x 7 D box, lateral walls);
 - ``rebound_axisymmetric``: the same case on the (r, z) tier, D/dx = 20;
@@ -22,7 +22,10 @@ already moving) is the input of every timing. Then:
    fluid-only timed in turns, median of repeats; ``1 - t_fluid/t_coupled``
    is the wall-clock share of everything the particles add (IBM, DEM and
    their assembly): the ``ibm_dem_share_wall`` and, for the inclined plane,
-   the ratio ``coupled_over_fluid`` (target <= 2);
+   the ratio ``coupled_over_fluid`` (target <= 2); the wall-clock share
+   counts the implicit-forcing Helmholtz solve (``ibm_implicit_solve``, a
+   full-grid solve the IBM adds), ``ibm_kernels_dem_share_profile`` leaves
+   it out;
 2. stage breakdown: one rollout of the same executable under
    ``jax.profiler`` (:mod:`benchmarks.op_profile`): the exclusive time of
    every executed HLO op, attributed to the innermost named stage of its
@@ -181,6 +184,7 @@ def bench_case(name: str, scene, k: int, repeats: int) -> dict:
         "stage_shares": {s: t / total for s, t in stages.items()},
         "group_shares": {g: t / total for g, t in groups.items()},
         "ibm_dem_share_profile": ibm_dem,
+        "ibm_kernels_dem_share_profile": ibm_dem - stages.get("ibm_implicit_solve", 0.0) / total,
     }
     return out
 
@@ -203,17 +207,17 @@ def _print(r: dict) -> None:
 
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(prog="run.py coupled")
-    ap.add_argument("--quick", action="store_true", help="3D rebound D/dx 10, bed D/dx 5")
+    ap.add_argument("--quick", action="store_true", help="3D rebound D/dx 8, bed D/dx 5")
     ap.add_argument("--json", default=str(RESULTS / "coupled.json"))
     ap.add_argument("--repeats", type=int, default=None)
     ap.add_argument("--cases", default="rebound_3d,rebound_axisymmetric,inclined_plane")
     args = ap.parse_args(argv)
     quick = args.quick
-    repeats = args.repeats or (3 if quick else 5)
+    repeats = args.repeats or (2 if quick else 5)
     cases = [
-        ("rebound_3d", lambda: rebound_scene(10 if quick else 20, "3d"), 2 if quick else 4),
-        ("rebound_axisymmetric", lambda: rebound_scene(20, "axisymmetric"), 20),
-        ("inclined_plane", lambda: inclined_scene(5 if quick else 10), 2 if quick else 4),
+        ("rebound_3d", lambda: rebound_scene(8 if quick else 20, "3d"), 1 if quick else 4),
+        ("rebound_axisymmetric", lambda: rebound_scene(20, "axisymmetric"), 10 if quick else 20),
+        ("inclined_plane", lambda: inclined_scene(5 if quick else 10), 1 if quick else 4),
     ]
     rows = []
     for name, build, k in cases:
@@ -236,7 +240,8 @@ def summary_rows(results: dict) -> list[dict]:
         c = r["case"]
         rows.append(dict(case=c, metric="step_ms", value=r["step_ms"], target=None, met=None))
         if c.startswith("rebound"):
-            for key in ("ibm_dem_share_wall", "ibm_dem_share_profile"):
+            keys = ("ibm_dem_share_wall", "ibm_dem_share_profile", "ibm_kernels_dem_share_profile")
+            for key in keys:
                 v = r[key]
                 rows.append(
                     dict(
