@@ -143,3 +143,35 @@ def test_pad_and_fold_are_adjoint():
     lhs = float(jnp.sum(fold_padded(q, g, W) * f))
     rhs = float(jnp.sum(q * pf))
     assert abs(lhs - rhs) <= 1e-12 * float(jnp.sum(jnp.abs(q * pf)))
+
+
+@pytest.mark.parametrize("blocks", [True, False])
+def test_gradients_equal_the_reference(blocks):
+    """d/d(pos, vel, radius, u) of a scalar of the forced field and the
+    integrals: the same as the per-node formula's, to rounding (the window
+    indices carry no gradient in either; rtol 1e-10 relative to the largest
+    entry, the differentiated sums having more terms)."""
+    g, pos, vel, omega, r, u, up = _case("3d")
+    W = window_size(g, float(r.max()))
+    dt = 0.01
+    wts = [jnp.asarray(np.random.default_rng(k).normal(size=g.shape)) for k in range(3)]
+
+    def scalar(out):
+        u_new, i_f, i_t = out
+        return sum(jnp.sum(c * w) for c, w in zip(u_new, wts)) + jnp.sum(i_f**2) + jnp.sum(i_t**2)
+
+    def new(pos, vel, r, u):
+        kap = penalty_kappa(g, dt, 0.5, vel, omega, r)
+        win = particle_windows(g, pos, r, W, blocks=blocks)
+        kw = dict(W=W, kappa=kap, windows=win)
+        return scalar(direct_forcing(g, u, dt, pos, vel, omega, r, **kw))
+
+    def old(pos, vel, r, u):
+        kap = penalty_kappa(g, dt, 0.5, vel, omega, r)
+        return scalar(reference_forcing(g, u, dt, pos, vel, omega, r, W, u, kap, True))
+
+    gn = jax.grad(new, argnums=(0, 1, 2, 3))(pos, vel, r, u)
+    go = jax.grad(old, argnums=(0, 1, 2, 3))(pos, vel, r, u)
+    for x, y in zip(jax.tree_util.tree_leaves(gn), jax.tree_util.tree_leaves(go)):
+        x, y = np.asarray(x), np.asarray(y)
+        np.testing.assert_allclose(x, y, rtol=0, atol=1e-10 * np.max(np.abs(y)))
