@@ -78,24 +78,19 @@ def measure_one(case: str, n_steps: int, quick: bool = False) -> dict:
     for name, step, state, n, status in phases:
         chunk = _chunk_len(n)
         run = make_chunk(step, None, chunk, status=status)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         run.lower(state, jnp.int32(chunk)).compile()
-        compile_s = time.perf_counter() - t0
-        fresh = make_chunk(step, None, chunk, status=status)
-        t0 = time.perf_counter()
-        jax.block_until_ready(fresh(state, jnp.int32(chunk)))
-        first_s = time.perf_counter() - t0
-        out["phases"].append(
-            {
-                "phase": name,
-                "steps": n,
-                "chunk": chunk,
-                "compile_s": compile_s,
-                "first_call_s": first_s,
-            }
-        )
-    out["compile_s"] = sum(p["compile_s"] for p in out["phases"])
-    out["first_call_s"] = sum(p["first_call_s"] for p in out["phases"])
+        r = {"phase": name, "steps": n, "chunk": chunk}
+        r.update(compile_s=time.perf_counter() - t0, compile_cpu_s=time.process_time() - c0)
+        if not quick:
+            fresh = make_chunk(step, None, chunk, status=status)
+            t0 = time.perf_counter()
+            jax.block_until_ready(fresh(state, jnp.int32(chunk)))
+            r["first_call_s"] = time.perf_counter() - t0
+        out["phases"].append(r)
+    for key in ("compile_s", "compile_cpu_s", "first_call_s"):
+        if all(key in p for p in out["phases"]):
+            out[key] = sum(p[key] for p in out["phases"])
     return out
 
 
