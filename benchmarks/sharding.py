@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import json
 import os
 import pathlib
@@ -85,7 +86,7 @@ def model_bytes(variant: str, n: int, p: int, itemsize: int = 4) -> float:
     return proj + helm + 3 * 2 * plane
 
 
-def coupled_simulation(dtype: str = "float32"):
+def coupled_simulation(dtype: str = "float32", spectral=None):
     """The coupled case of ``tests/core/test_grid_sharding.py``: four free
     spheres (D/dx = 6) in a 32 x 24 x 16 box between no-slip walls, with
     wall and pair contacts, friction and lubrication (20 DEM substeps)."""
@@ -131,7 +132,7 @@ def coupled_simulation(dtype: str = "float32"):
         contact=Contact(),
         numerics=Numerics(dtype=dtype),
     )
-    return make_simulation(scene, pairs=False)
+    return make_simulation(scene, pairs=False, spectral=spectral)
 
 
 def _time_in_turns(calls: dict, repeats: int) -> dict:
@@ -160,8 +161,8 @@ def _worker(n: int, repeats: int, coupled: bool = False) -> dict:
 
     from ibmdem_jax.core import grid_sharding as gs
     from ibmdem_jax.core.halo import halo_map
-    from ibmdem_jax.core.slab_spectral import SlabSpectralSolver, slab_solvers
-    from ibmdem_jax.fluid import FluidParams, StaggeredGrid, navier_stokes, poisson, stepper
+    from ibmdem_jax.core.slab_spectral import slab_solvers
+    from ibmdem_jax.fluid import FluidParams, StaggeredGrid, navier_stokes, stepper
     from ibmdem_jax.fluid.operators import advection, laplacian
     from ibmdem_jax.fluid.poisson import HelmholtzSolver, PressureSolver, project
 
@@ -173,9 +174,6 @@ def _worker(n: int, repeats: int, coupled: bool = False) -> dict:
     u0 = tuple(jnp.asarray(rng.standard_normal(grid.shape), f32) for _ in range(3))
     prm = FluidParams(f32(1.0), f32(1e-3), jnp.zeros(3, f32))
 
-    def slab_factory(g, role, force_kind=None):
-        return SlabSpectralSolver(g, role, mesh, 0, force_kind)
-
     adv = halo_map(lambda u, g: advection(u, g, "central"), grid, mesh)
     lap = halo_map(laplacian, grid, mesh)
     halo_ops = (
@@ -183,8 +181,8 @@ def _worker(n: int, repeats: int, coupled: bool = False) -> dict:
         mock.patch.object(stepper, "laplacian", lambda u, g: lap(u)),
     )
     init, step_auto = navier_stokes(grid, dt, diffusion="crank_nicolson")
-    with mock.patch.object(poisson, "SpectralSolver", slab_factory):
-        _, step_slab = navier_stokes(grid, dt, diffusion="crank_nicolson")
+    slab = functools.partial(slab_solvers, mesh=mesh, axis=0)
+    _, step_slab = navier_stokes(grid, dt, diffusion="crank_nicolson", spectral=slab)
     state = gs.shard_fluid(init(u0), mesh)
     prm_r = gs.replicate(prm, mesh)
     u_sh = gs.shard_tree(u0, mesh, grid.shape)
@@ -224,6 +222,12 @@ def _worker(n: int, repeats: int, coupled: bool = False) -> dict:
         compiled_c = jitted.lower(placed, cprm).compile()
         built["coupled_auto"] = (compiled_c, lambda: compiled_c(placed, cprm))
         fields["coupled_auto"] = int(np.prod(sim.grid.shape)) * 4
+        sim_s = coupled_simulation(spectral=slab)
+        placed_s = gs.shard_coupled(sim_s.state, mesh)
+        jitted = gs.sharded_step(sim_s.step, mesh, placed_s, sim_s.params)
+        compiled_s = jitted.lower(placed_s, cprm).compile()
+        built["coupled_slab"] = (compiled_s, lambda: compiled_s(placed_s, cprm))
+        fields["coupled_slab"] = fields["coupled_auto"]
     out = {"devices": p, "n": n, "field_bytes": field, "variants": {}}
     for name, (compiled, _) in built.items():
         field = fields[name]

@@ -70,6 +70,11 @@ class SlabSpectralSolver(SpectralSolver):
 
     def __init__(self, grid, role, mesh, axis: int = 0, force_kind: str | None = None):
         super().__init__(grid, role, force_kind)
+        # the grid's own axis order throughout (the slabs are cut in it): no
+        # wall-axes-first matrix layout
+        self.matrix_layout = False
+        self.perm = tuple(range(grid.ndim))
+        self.spectral_eigenvalues = self.eigenvalues
         if grid.axisymmetric:
             raise ValueError("grid.geometry = 'axisymmetric'; allowed: 'cartesian'")
         if len(mesh.axis_names) != 1:
@@ -131,7 +136,9 @@ class SlabSpectralSolver(SpectralSolver):
         X = jnp.fft.irfft(X, n=self.grid.shape[self._last], axis=self._last)
         return self._wall(X.astype(dtype), inverse=True)
 
-    def forward(self, x):
+    def forward(self, x, permuted: bool = False):
+        if permuted:
+            raise ValueError("permuted = True; the slab solver takes the grid's layout only")
         wsc = jax.lax.with_sharding_constraint
         x = self._local(self._forward_local, self._phys)(wsc(x, self._phys))
         x = wsc(x, self._spectral)  # the transpose: one all-to-all

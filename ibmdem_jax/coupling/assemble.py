@@ -197,7 +197,9 @@ def _pair_list(scene, particles, space):
     return neighbor_list_spec(particles.pos, particles.radius, space, lub_cut=lub)
 
 
-def make_simulation(scene, dt: float | None = None, *, pairs: bool | None = None) -> Simulation:
+def make_simulation(
+    scene, dt: float | None = None, *, pairs: bool | None = None, spectral=None
+) -> Simulation:
     """Assemble the run of ``scene`` (module doc).
 
     Args:
@@ -205,6 +207,8 @@ def make_simulation(scene, dt: float | None = None, *, pairs: bool | None = None
         dt: outer step [s] overriding the scene's choice (rounded to whole
             steps of ``t_end``); a batch passes its members' smallest.
         pairs: build a cell list (default: when ``pair_contact`` is listed).
+        spectral: replaces the fluid's spectral solvers (``fluid.navier_stokes``),
+            e.g. the slab transforms of :mod:`ibmdem_jax.core.slab_spectral`.
 
     Returns:
         a :class:`Simulation`.
@@ -254,17 +258,17 @@ def make_simulation(scene, dt: float | None = None, *, pairs: bool | None = None
         solver=num.solver,
     )
     if kind == "fluid":
-        return _fluid_simulation(scene, grid, params, dtype, common)
+        return _fluid_simulation(scene, grid, params, dtype, common, spectral)
     if kind == "dem":
         return _dem_simulation(scene, params, dtype, common, pairs)
-    return _coupled_simulation(scene, grid, space, params, dtype, common, pairs)
+    return _coupled_simulation(scene, grid, space, params, dtype, common, pairs, spectral)
 
 
 def _advection(scene):
     return scene.numerics.advection if "advection" in scene.effects else None
 
 
-def _fluid_simulation(scene, grid, params, dtype, common):
+def _fluid_simulation(scene, grid, params, dtype, common, spectral=None):
     init, fstep = navier_stokes(
         grid,
         common["dt"],
@@ -272,6 +276,7 @@ def _fluid_simulation(scene, grid, params, dtype, common):
         diffusion="crank_nicolson",
         solver=scene.numerics.solver,
         body_force="body_force" in scene.effects,
+        spectral=spectral,
     )
     state = init(tuple(jnp.zeros(grid.shape, dtype) for _ in range(grid.ndim)))
 
@@ -321,7 +326,7 @@ def _dem_simulation(scene, params, dtype, common, pairs):
     )
 
 
-def _coupled_simulation(scene, grid, space, params, dtype, common, pairs):
+def _coupled_simulation(scene, grid, space, params, dtype, common, pairs, spectral=None):
     num = scene.numerics
     inertia = num.inertia if num.inertia is not None else ReducedMass()
     forcing = num.forcing if num.forcing is not None else PenalisedForcing()
@@ -336,6 +341,7 @@ def _coupled_simulation(scene, grid, space, params, dtype, common, pairs):
         solver=num.solver,
         body_force="body_force" in scene.effects,
         forcing=forcing,
+        spectral=spectral,
     )
     dt, n_sub = common["dt"], common["n_sub"]
     init, free_step = make_coupled_step(

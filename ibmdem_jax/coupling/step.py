@@ -204,6 +204,7 @@ def make_coupled_step(
     width: float = DEFAULT_WIDTH,
     pressure_predictor: bool = True,
     implicit_forcing: bool | None = None,
+    spectral=None,
 ):
     """Build ``(init_fn, step_fn)`` of the coupled fluid + particle step, once.
 
@@ -230,6 +231,9 @@ def make_coupled_step(
             the no-slip constraint *during* the implicit viscous step; the
             second pass forces the result. Without it the slip error is
             O(nu dt / h^2) (K of the drag test 30 % low at nu dt/h^2 = 1).
+        spectral: replaces the spectral solvers (``fluid.navier_stokes``'s
+            argument), e.g. the slab transforms of
+            :mod:`ibmdem_jax.core.slab_spectral` for a grid across devices.
 
     Returns:
         ``init_fn(u0, particles, params, pairs=None) -> CoupledState`` and
@@ -264,6 +268,8 @@ def make_coupled_step(
         dem_init, dem_step = make_dem_step(dem_effects, space, walls)
     dt_sub = dt / int(n_sub)
     helmholtz = HelmholtzSolver(grid) if implicit_forcing else None
+    if spectral is not None and helmholtz is not None:
+        helmholtz = spectral(None, helmholtz)[1]
 
     def corr(u_star, fprm, dt_stage, ctx):
         """IBM direct forcing of every particle; returns ``(u, (I_F, I_T))``."""
@@ -302,6 +308,7 @@ def make_coupled_step(
         solver=solver,
         body_force=body_force,
         corrections=(jax.named_call(corr, name="ibm_forcing"),),
+        spectral=spectral,
     )
 
     def with_density(p: DEMParticles, params: CoupledParams) -> DEMParticles:

@@ -126,6 +126,7 @@ def navier_stokes(
     cg_preconditioner: str | None = None,
     body_force: bool = False,
     corrections: tuple[Callable, ...] = (),
+    spectral: Callable | None = None,
 ):
     """Build ``(init_fn, step_fn)`` for incompressible Navier-Stokes.
 
@@ -141,6 +142,11 @@ def navier_stokes(
         body_force: include the uniform body-force term.
         corrections: ``corr(u_star, params, dt_stage, ctx) -> (u_star, aux)``
             before projection.
+        spectral: ``spectral(pressure, helmholtz) -> (pressure, helmholtz)``
+            replaces the spectral solvers built here (a ``PressureSolver``
+            and a ``HelmholtzSolver`` or None), e.g.
+            ``functools.partial(core.slab_spectral.slab_solvers, mesh=m)``
+            for transforms split across devices; None keeps them.
 
     Returns:
         ``init_fn(u0) -> FluidState`` and ``step_fn(state, params) -> FluidState``;
@@ -161,6 +167,8 @@ def navier_stokes(
     terms = tuple(t for t in terms if t is not None)
     pressure = PressureSolver(grid, solver, tol=cg_tol, preconditioner=cg_preconditioner)
     helmholtz = HelmholtzSolver(grid) if implicit else None
+    if spectral is not None:
+        pressure, helmholtz = spectral(pressure, helmholtz)
 
     @jax.named_call
     def explicit(u, params):

@@ -153,19 +153,28 @@ SLAB = textwrap.dedent(
 
 FLUID = textwrap.dedent(
     """
+    import functools
+
+    from ibmdem_jax.core.slab_spectral import slab_solvers
     from ibmdem_jax.fluid import FluidParams, StaggeredGrid, navier_stokes
 
     n = 32
     rng = np.random.default_rng(0)
+    # (bc, slab axis, slab solvers): XLA partitions the periodic case and the
+    # y-cut wall case itself; the x-cut wall case runs the slab transforms
+    # (XLA:CPU's FFT thunk rejects the layout its own partitioning gives the
+    # wall-axes-first spectrum there, a RET_CHECK in fft_thunk.cc)
     cases = {
-        "periodic": ((("periodic",) * 2,) * 3, 0),
-        "walls_z": ((("periodic",) * 2, ("periodic",) * 2, ("no-slip", "no-slip")), 0),
-        "walls_z_slab_y": ((("periodic",) * 2, ("periodic",) * 2, ("no-slip", "free-slip")), 1),
+        "periodic": ((("periodic",) * 2,) * 3, 0, False),
+        "walls_z": ((("periodic",) * 2, ("periodic",) * 2, ("no-slip", "no-slip")), 0, True),
+        "walls_z_slab_y": ((("periodic",) * 2, ("periodic",) * 2, ("no-slip", "free-slip")), 1,
+                           False),
     }
-    for name, (bc, axis) in cases.items():
+    for name, (bc, axis, slab) in cases.items():
         grid = StaggeredGrid((n, n, n), (1e-2,) * 3, bc)
+        spectral = functools.partial(slab_solvers, mesh=MESH, axis=axis) if slab else None
         init, step = navier_stokes(grid, 2e-4, diffusion="crank_nicolson", time_scheme="ab2",
-                                   body_force=True)
+                                   body_force=True, spectral=spectral)
         u0 = tuple(0.01 * jnp.asarray(rng.standard_normal(grid.shape))
                    * grid.boundary_mask(a, jnp.float64) for a in range(3))
         prm = FluidParams(jnp.asarray(1000.0), jnp.asarray(1e-3), jnp.asarray([0.1, 0.0, 0.0]))
@@ -212,7 +221,14 @@ COUPLED = textwrap.dedent(
         gravity=Gravity(np.array([0.0, 0.0, -9.81])), contact=Contact(),
         numerics=Numerics(dtype="float64"),
     )
-    sim = make_simulation(scene, pairs=False)  # 4 spheres: all pairs, no cell list
+    # 4 spheres: all pairs, no cell list; the slab transforms (the wall axis z
+    # with slabs along x: XLA's own partitioning of that FFT fails on CPU)
+    import functools
+
+    from ibmdem_jax.core.slab_spectral import slab_solvers
+
+    sim = make_simulation(scene, pairs=False,
+                          spectral=functools.partial(slab_solvers, mesh=MESH, axis=0))
     s1, s4, coll = run_both(sim.step, sim.state, sim.params, 3, particles="shard")
     p1, p4 = s1.particles, s4.particles
     errs = {
