@@ -45,7 +45,6 @@ Laplacian read the same ``u``; XLA merges their identical exchanges).
 from __future__ import annotations
 
 import argparse
-import contextlib
 import functools
 import json
 import os
@@ -86,7 +85,7 @@ def model_bytes(variant: str, n: int, p: int, itemsize: int = 4) -> float:
     return proj + helm + 3 * 2 * plane
 
 
-def coupled_simulation(dtype: str = "float32", spectral=None):
+def coupled_simulation(dtype: str = "float32", spectral=None, stencils=None):
     """The coupled case of ``tests/core/test_grid_sharding.py``: four free
     spheres (D/dx = 6) in a 32 x 24 x 16 box between no-slip walls, with
     wall and pair contacts, friction and lubrication (20 DEM substeps)."""
@@ -132,7 +131,7 @@ def coupled_simulation(dtype: str = "float32", spectral=None):
         contact=Contact(),
         numerics=Numerics(dtype=dtype),
     )
-    return make_simulation(scene, pairs=False, spectral=spectral)
+    return make_simulation(scene, pairs=False, spectral=spectral, stencils=stencils)
 
 
 def _time_in_turns(calls: dict, repeats: int) -> dict:
@@ -153,7 +152,6 @@ def _time_in_turns(calls: dict, repeats: int) -> dict:
 
 def _worker(n: int, repeats: int, coupled: bool = False) -> dict:
     """One device count (this interpreter's devices): build, count, time."""
-    from unittest import mock
 
     import jax
     import jax.numpy as jnp
@@ -162,8 +160,7 @@ def _worker(n: int, repeats: int, coupled: bool = False) -> dict:
     from ibmdem_jax.core import grid_sharding as gs
     from ibmdem_jax.core.halo import halo_map
     from ibmdem_jax.core.slab_spectral import slab_solvers
-    from ibmdem_jax.fluid import FluidParams, StaggeredGrid, navier_stokes, stepper
-    from ibmdem_jax.fluid.operators import advection, laplacian
+    from ibmdem_jax.fluid import FluidParams, StaggeredGrid, navier_stokes
     from ibmdem_jax.fluid.poisson import HelmholtzSolver, PressureSolver, project
 
     p = jax.device_count()
@@ -174,27 +171,23 @@ def _worker(n: int, repeats: int, coupled: bool = False) -> dict:
     u0 = tuple(jnp.asarray(rng.standard_normal(grid.shape), f32) for _ in range(3))
     prm = FluidParams(f32(1.0), f32(1e-3), jnp.zeros(3, f32))
 
-    adv = halo_map(lambda u, g: advection(u, g, "central"), grid, mesh)
-    lap = halo_map(laplacian, grid, mesh)
-    halo_ops = (
-        mock.patch.object(stepper, "advection", lambda u, g, scheme="central": adv(u)),
-        mock.patch.object(stepper, "laplacian", lambda u, g: lap(u)),
-    )
+    def halos(op, width):
+        return lambda u, g: halo_map(op, g, mesh, width=width)(u)
+
     init, step_auto = navier_stokes(grid, dt, diffusion="crank_nicolson")
     slab = functools.partial(slab_solvers, mesh=mesh, axis=0)
     _, step_slab = navier_stokes(grid, dt, diffusion="crank_nicolson", spectral=slab)
+    _, step_halo = navier_stokes(
+        grid, dt, diffusion="crank_nicolson", spectral=slab, stencils=halos
+    )
     state = gs.shard_fluid(init(u0), mesh)
     prm_r = gs.replicate(prm, mesh)
     u_sh = gs.shard_tree(u0, mesh, grid.shape)
     ps_slab, hs_slab = slab_solvers(PressureSolver(grid), HelmholtzSolver(grid), mesh=mesh)
     ps_auto, hs_auto = PressureSolver(grid), HelmholtzSolver(grid)
 
-    def stepper_of(step, patches=()):
-        jitted = gs.sharded_step(step, mesh, state, prm)
-        with contextlib.ExitStack() as stack:
-            for patch in patches:  # the operators are looked up while tracing
-                stack.enter_context(patch)
-            compiled = jitted.lower(state, prm_r).compile()
+    def stepper_of(step):
+        compiled = gs.sharded_step(step, mesh, state, prm).lower(state, prm_r).compile()
         return compiled, lambda: compiled(state, prm_r)
 
     def solve(ps=None, hs=None):
@@ -205,8 +198,7 @@ def _worker(n: int, repeats: int, coupled: bool = False) -> dict:
     built = {
         "step_auto": stepper_of(step_auto),
         "step_slab": stepper_of(step_slab),
-        # a fresh function: jit would reuse step_slab's trace, made unpatched
-        "step_halo": stepper_of(lambda s, q: step_slab(s, q), halo_ops),
+        "step_halo": stepper_of(step_halo),
         "projection_auto": solve(ps=ps_auto),
         "projection_slab": solve(ps=ps_slab),
         "helmholtz_auto": solve(hs=hs_auto),
@@ -228,6 +220,12 @@ def _worker(n: int, repeats: int, coupled: bool = False) -> dict:
         compiled_s = jitted.lower(placed_s, cprm).compile()
         built["coupled_slab"] = (compiled_s, lambda: compiled_s(placed_s, cprm))
         fields["coupled_slab"] = fields["coupled_auto"]
+        sim_h = coupled_simulation(spectral=slab, stencils=halos)
+        placed_h = gs.shard_coupled(sim_h.state, mesh)
+        compiled_h = gs.sharded_step(sim_h.step, mesh, placed_h, sim_h.params)
+        compiled_h = compiled_h.lower(placed_h, cprm).compile()
+        built["coupled_halo"] = (compiled_h, lambda: compiled_h(placed_h, cprm))
+        fields["coupled_halo"] = fields["coupled_auto"]
     out = {"devices": p, "n": n, "field_bytes": field, "variants": {}}
     for name, (compiled, _) in built.items():
         field = fields[name]

@@ -198,7 +198,12 @@ def _pair_list(scene, particles, space):
 
 
 def make_simulation(
-    scene, dt: float | None = None, *, pairs: bool | None = None, spectral=None
+    scene,
+    dt: float | None = None,
+    *,
+    pairs: bool | None = None,
+    spectral=None,
+    stencils=None,
 ) -> Simulation:
     """Assemble the run of ``scene`` (module doc).
 
@@ -209,6 +214,8 @@ def make_simulation(
         pairs: build a cell list (default: when ``pair_contact`` is listed).
         spectral: replaces the fluid's spectral solvers (``fluid.navier_stokes``),
             e.g. the slab transforms of :mod:`ibmdem_jax.core.slab_spectral`.
+        stencils: replaces the fluid's stencil operators (``fluid.navier_stokes``),
+            e.g. :func:`ibmdem_jax.core.halo.halo_map` per slab.
 
     Returns:
         a :class:`Simulation`.
@@ -258,17 +265,18 @@ def make_simulation(
         solver=num.solver,
     )
     if kind == "fluid":
-        return _fluid_simulation(scene, grid, params, dtype, common, spectral)
+        return _fluid_simulation(scene, grid, params, dtype, common, (spectral, stencils))
     if kind == "dem":
         return _dem_simulation(scene, params, dtype, common, pairs)
-    return _coupled_simulation(scene, grid, space, params, dtype, common, pairs, spectral)
+    hooks = (spectral, stencils)
+    return _coupled_simulation(scene, grid, space, params, dtype, common, pairs, hooks)
 
 
 def _advection(scene):
     return scene.numerics.advection if "advection" in scene.effects else None
 
 
-def _fluid_simulation(scene, grid, params, dtype, common, spectral=None):
+def _fluid_simulation(scene, grid, params, dtype, common, hooks=(None, None)):
     init, fstep = navier_stokes(
         grid,
         common["dt"],
@@ -276,7 +284,8 @@ def _fluid_simulation(scene, grid, params, dtype, common, spectral=None):
         diffusion="crank_nicolson",
         solver=scene.numerics.solver,
         body_force="body_force" in scene.effects,
-        spectral=spectral,
+        spectral=hooks[0],
+        stencils=hooks[1],
     )
     state = init(tuple(jnp.zeros(grid.shape, dtype) for _ in range(grid.ndim)))
 
@@ -326,7 +335,7 @@ def _dem_simulation(scene, params, dtype, common, pairs):
     )
 
 
-def _coupled_simulation(scene, grid, space, params, dtype, common, pairs, spectral=None):
+def _coupled_simulation(scene, grid, space, params, dtype, common, pairs, hooks=(None, None)):
     num = scene.numerics
     inertia = num.inertia if num.inertia is not None else ReducedMass()
     forcing = num.forcing if num.forcing is not None else PenalisedForcing()
@@ -341,7 +350,8 @@ def _coupled_simulation(scene, grid, space, params, dtype, common, pairs, spectr
         solver=num.solver,
         body_force="body_force" in scene.effects,
         forcing=forcing,
-        spectral=spectral,
+        spectral=hooks[0],
+        stencils=hooks[1],
     )
     dt, n_sub = common["dt"], common["n_sub"]
     init, free_step = make_coupled_step(

@@ -205,6 +205,7 @@ def make_coupled_step(
     pressure_predictor: bool = True,
     implicit_forcing: bool | None = None,
     spectral=None,
+    stencils=None,
 ):
     """Build ``(init_fn, step_fn)`` of the coupled fluid + particle step, once.
 
@@ -234,6 +235,8 @@ def make_coupled_step(
         spectral: replaces the spectral solvers (``fluid.navier_stokes``'s
             argument), e.g. the slab transforms of
             :mod:`ibmdem_jax.core.slab_spectral` for a grid across devices.
+        stencils: replaces the fluid's stencil operators (``navier_stokes``'s
+            argument), e.g. :func:`ibmdem_jax.core.halo.halo_map` per slab.
 
     Returns:
         ``init_fn(u0, particles, params, pairs=None) -> CoupledState`` and
@@ -309,6 +312,7 @@ def make_coupled_step(
         body_force=body_force,
         corrections=(jax.named_call(corr, name="ibm_forcing"),),
         spectral=spectral,
+        stencils=stencils,
     )
 
     def with_density(p: DEMParticles, params: CoupledParams) -> DEMParticles:

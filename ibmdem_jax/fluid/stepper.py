@@ -31,6 +31,7 @@ Each stage runs under ``jax.named_call`` so it shows in profiles.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import equinox as eqx
@@ -88,16 +89,27 @@ def _sum_rates(terms, u, params):
     return tuple(sum(parts) for parts in zip(*rates))
 
 
-def make_advection_term(grid, scheme: str):
+def _advect(u, grid, scheme):
+    return advection(u, grid, scheme)
+
+
+def make_advection_term(grid, scheme: str, op: Callable | None = None):
+    """The advection rate ``-(u . grad) u``; ``op(u, grid)`` replaces the
+    operator (e.g. the same operator mapped per slab)."""
+    op = (lambda u, g: advection(u, g, scheme)) if op is None else op
+
     def term(u, params):
-        return advection(u, grid, scheme)
+        return op(u, grid)
 
     return jax.named_call(term, name=f"advection_{scheme}")
 
 
-def make_viscous_term(grid):
+def make_viscous_term(grid, op: Callable | None = None):
+    """The explicit viscous rate ``nu L u``; ``op(u, grid)`` replaces ``L``."""
+    op = laplacian if op is None else op
+
     def term(u, params):
-        lap = laplacian(u, grid)
+        lap = op(u, grid)
         return tuple(params.nu * c for c in lap)
 
     return jax.named_call(term, name="viscous_explicit")
@@ -127,6 +139,7 @@ def navier_stokes(
     body_force: bool = False,
     corrections: tuple[Callable, ...] = (),
     spectral: Callable | None = None,
+    stencils: Callable | None = None,
 ):
     """Build ``(init_fn, step_fn)`` for incompressible Navier-Stokes.
 
@@ -147,6 +160,11 @@ def navier_stokes(
             and a ``HelmholtzSolver`` or None), e.g.
             ``functools.partial(core.slab_spectral.slab_solvers, mesh=m)``
             for transforms split across devices; None keeps them.
+        stencils: ``stencils(op, width) -> op`` replaces each stencil
+            operator ``op(u, grid) -> rates`` of the step (advection, of
+            reach ``width`` = 1 central, 2 van Leer; the Laplacian, 1), e.g.
+            ``lambda op, w: core.halo.halo_map(op, grid, mesh, width=w)`` to
+            run them per slab; None keeps them.
 
     Returns:
         ``init_fn(u0) -> FluidState`` and ``step_fn(state, params) -> FluidState``;
@@ -159,9 +177,16 @@ def navier_stokes(
     if time_scheme not in ("euler", "ab2", "rk3"):
         raise ValueError(f"time_scheme = {time_scheme!r}; choose one of ['euler', 'ab2', 'rk3']")
     implicit = diffusion == "crank_nicolson"
+    lap_op, adv_op = laplacian, None
+    if advection_scheme is not None:
+        adv_op = functools.partial(_advect, scheme=advection_scheme)
+    if stencils is not None:
+        lap_op = stencils(laplacian, 1)
+        if adv_op is not None:
+            adv_op = stencils(adv_op, 2 if advection_scheme == "van_leer" else 1)
     terms = [
-        make_advection_term(grid, advection_scheme) if advection_scheme is not None else None,
-        make_viscous_term(grid) if not implicit else None,
+        make_advection_term(grid, advection_scheme, adv_op) if adv_op is not None else None,
+        make_viscous_term(grid, lap_op) if not implicit else None,
         make_body_force_term(grid) if body_force else None,
     ]
     terms = tuple(t for t in terms if t is not None)
@@ -212,7 +237,7 @@ def navier_stokes(
             ab = tuple(1.5 * r - 0.5 * rp for r, rp in zip(rate, prev))
         rhs = _axpy(dt, ab, u)
         if implicit:
-            lap = laplacian(u, grid)
+            lap = lap_op(u, grid)
             rhs = _axpy(0.5 * dt * params.nu, lap, rhs)
             rhs = implicit_solve(rhs, params, 0.5)
         u_new, p, aux = finish(rhs, params, dt, ctx)
@@ -231,7 +256,7 @@ def navier_stokes(
             if rate_old is not None:
                 rhs = _axpy(dt * _RK3_ZETA[k], rate_old, rhs)
             if implicit:
-                lap = laplacian(u, grid)
+                lap = lap_op(u, grid)
                 rhs = _axpy(_RK3_ALPHA[k] * dt * params.nu, lap, rhs)
                 rhs = implicit_solve(rhs, params, _RK3_BETA[k])
             dt_stage = (

@@ -189,6 +189,31 @@ FLUID = textwrap.dedent(
         assert coll["count"].get("collective-permute", 0) > 0, coll["count"]
         assert coll["count"].get("all-gather", 0) + coll["count"].get("all-to-all", 0) > 0
         print(name, max(errs), coll["count"])
+
+    # both hooks (slab transforms + stencils per slab): the same numbers and
+    # nothing gathered whole, only halos and spectral transposes
+    from ibmdem_jax.core.halo import halo_map
+
+    def halos(op, width):
+        return lambda u, g: halo_map(op, g, MESH, width=width)(u)
+
+    grid = StaggeredGrid((n, n, n), (1e-2,) * 3, cases["walls_z"][0])
+    init, step = navier_stokes(grid, 2e-4, diffusion="crank_nicolson", time_scheme="ab2",
+                               body_force=True, stencils=halos,
+                               spectral=functools.partial(slab_solvers, mesh=MESH, axis=0))
+    init0, step0 = navier_stokes(grid, 2e-4, diffusion="crank_nicolson", time_scheme="ab2",
+                                 body_force=True)
+    u0 = tuple(0.01 * jnp.asarray(rng.standard_normal(grid.shape))
+               * grid.boundary_mask(a, jnp.float64) for a in range(3))
+    prm = FluidParams(jnp.asarray(1000.0), jnp.asarray(1e-3), jnp.asarray([0.1, 0.0, 0.0]))
+    s1 = init0(u0)
+    for _ in range(4):
+        s1 = jax.jit(step0)(s1, prm)
+    _, s4, coll = run_both(step, init(u0), prm, 4)
+    errs = [rel(a, b) for a, b in zip(s4.u + (s4.p,), s1.u + (s1.p,))]
+    assert max(errs) < 1e-12, ("hooks", errs)
+    assert "all-gather" not in coll["count"] and coll["count"].get("all-to-all", 0) > 0, coll
+    print("hooks", max(errs), coll["count"])
     print("OK")
     """
 )
