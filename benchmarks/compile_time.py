@@ -146,16 +146,16 @@ def summary_rows(results: dict) -> list[dict]:
         by_case.setdefault(r["case"], {})[r["n_steps"]] = r
         n, c = r["n_steps"], r["case"]
         ok = r["compile_s"] <= TARGET_S if n == 1000 else None
-        rows.append(_row(c, f"compile_s_{n}", r["compile_s"], TARGET_S if n == 1000 else None, ok))
+        tgt = f"<= {TARGET_S}" if n == 1000 else None
+        rows.append(_row(c, f"compile_s_{n}", r["compile_s"], tgt, ok))
         rows.append(_row(c, f"compile_cpu_s_{n}", r["compile_cpu_s"]))
         if "first_call_s" in r:
             rows.append(_row(c, f"first_call_s_{n}", r["first_call_s"]))
     for c, rs in by_case.items():
         if 100 in rs and 10000 in rs:
             ratio = rs[10000]["compile_s"] / rs[100]["compile_s"]
-            rows.append(
-                _row(c, "compile_10000_over_100", ratio, 1 + FLAT_TOL, abs(ratio - 1) <= FLAT_TOL)
-            )
+            flat = abs(ratio - 1) <= FLAT_TOL
+            rows.append(_row(c, "compile_10000_over_100", ratio, f"1 +- {FLAT_TOL}", flat))
     return rows
 
 

@@ -245,7 +245,11 @@ def summary_rows(results: dict) -> list[dict]:
                 v = r[key]
                 rows.append(
                     dict(
-                        case=c, metric=key, value=v, target=IBM_DEM_TARGET, met=v <= IBM_DEM_TARGET
+                        case=c,
+                        metric=key,
+                        value=v,
+                        target=f"<= {IBM_DEM_TARGET}",
+                        met=v <= IBM_DEM_TARGET,
                     )
                 )
         else:
@@ -255,7 +259,7 @@ def summary_rows(results: dict) -> list[dict]:
                     case=c,
                     metric="coupled_over_fluid",
                     value=v,
-                    target=RATIO_TARGET,
+                    target=f"<= {RATIO_TARGET}",
                     met=v <= RATIO_TARGET,
                 )
             )

@@ -296,11 +296,18 @@ def summary_rows(results: dict) -> list[dict]:
     rows = []
 
     def row(case, metric, value, target=None, lower_is_better=False):
+        lower = lower_is_better
         met = None
         if target is not None:
             met = bool(value <= target) if lower_is_better else bool(value >= target)
         rows.append(
-            {"case": case, "metric": metric, "value": float(value), "target": target, "met": met}
+            {
+                "case": case,
+                "metric": metric,
+                "value": float(value),
+                "target": None if target is None else f"{'<=' if lower else '>='} {target}",
+                "met": met,
+            }
         )
 
     bw = results.get("bandwidth", {})

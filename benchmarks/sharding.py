@@ -10,18 +10,19 @@ compiles, float32:
 - ``step_auto``: the Navier-Stokes step of the coupled runs (AB2,
   Crank-Nicolson, central advection; 1 pressure + 3 Helmholtz solves) as the
   fluid package builds it, partitioned by XLA (``sharded_step``);
-- ``step_slab``: the same step with its spectral solvers built as
-  ``core.slab_spectral.SlabSpectralSolver`` (the factory is swapped while the
-  step is built: the hook the fluid package does not have yet);
-- ``step_halo``: in addition, the advection and Laplacian stencils run per
-  slab with one halo exchange (``core.halo.halo_map``; the operators are
-  swapped while the step is traced: the second missing hook);
+- ``step_slab``: the same step built with ``spectral=`` the slab solvers
+  (``core.slab_spectral.slab_solvers``: the transforms per slab, one
+  all-to-all transpose each way);
+- ``step_halo``: in addition ``stencils=`` the advection and Laplacian per
+  slab with one halo exchange (``core.halo.halo_map``);
 - ``projection_{auto,slab}`` and ``helmholtz_{auto,slab}``: the pressure
   projection and the three Helmholtz solves alone;
-- ``coupled_auto`` (not with ``--quick``): the coupled step of the test's
-  four-sphere case (:func:`coupled_simulation`, 32 x 24 x 16 grid whatever
-  ``--n``), partitioned by XLA; no model (its IBM gathers are the third
-  missing hook).
+- ``coupled_slab`` / ``coupled_halo`` (not with ``--quick``): the coupled
+  step of the test's four-sphere case (:func:`coupled_simulation`, 32 x 24 x
+  16 grid whatever ``--n``) with the slab solvers, and with the halo
+  stencils too; no model (its IBM window gathers are still partitioned by
+  XLA). XLA's own partitioning of this case fails in XLA:CPU's FFT thunk
+  (walls on z, slabs along x; ``docs/multi_device_grid.md``).
 
 Each is timed (median of repeats of the compiled call, taken in turns) and its
 compiled HLO's collectives are counted with the bytes a device receives per
@@ -207,25 +208,21 @@ def _worker(n: int, repeats: int, coupled: bool = False) -> dict:
     field = n**3 * 4
     fields = dict.fromkeys(built, field)
     if coupled:
-        sim = coupled_simulation()
-        placed = gs.shard_coupled(sim.state, mesh)
-        cprm = gs.replicate(sim.params, mesh)
-        jitted = gs.sharded_step(sim.step, mesh, placed, sim.params)
-        compiled_c = jitted.lower(placed, cprm).compile()
-        built["coupled_auto"] = (compiled_c, lambda: compiled_c(placed, cprm))
-        fields["coupled_auto"] = int(np.prod(sim.grid.shape)) * 4
+        # XLA's own partitioning of this case (walls on z, slabs along x) fails
+        # in XLA:CPU's FFT thunk (docs/multi_device_grid.md): the slab forms only
         sim_s = coupled_simulation(spectral=slab)
         placed_s = gs.shard_coupled(sim_s.state, mesh)
+        cprm = gs.replicate(sim_s.params, mesh)
         jitted = gs.sharded_step(sim_s.step, mesh, placed_s, sim_s.params)
         compiled_s = jitted.lower(placed_s, cprm).compile()
         built["coupled_slab"] = (compiled_s, lambda: compiled_s(placed_s, cprm))
-        fields["coupled_slab"] = fields["coupled_auto"]
+        fields["coupled_slab"] = int(np.prod(sim_s.grid.shape)) * 4
         sim_h = coupled_simulation(spectral=slab, stencils=halos)
         placed_h = gs.shard_coupled(sim_h.state, mesh)
         compiled_h = gs.sharded_step(sim_h.step, mesh, placed_h, sim_h.params)
         compiled_h = compiled_h.lower(placed_h, cprm).compile()
         built["coupled_halo"] = (compiled_h, lambda: compiled_h(placed_h, cprm))
-        fields["coupled_halo"] = fields["coupled_auto"]
+        fields["coupled_halo"] = fields["coupled_slab"]
     out = {"devices": p, "n": n, "field_bytes": field, "variants": {}}
     for name, (compiled, _) in built.items():
         field = fields[name]
@@ -235,7 +232,7 @@ def _worker(n: int, repeats: int, coupled: bool = False) -> dict:
             "count": c["count"],
             "bytes": c["bytes"],
             "hlo_bytes": c["total_bytes"],
-            "model_bytes": None if name == "coupled_auto" else model_bytes(name, n, p),
+            "model_bytes": None if name.startswith("coupled") else model_bytes(name, n, p),
             "field_bytes": field,
             "gathered_fields": c["bytes"].get("all-gather", 0.0) / (field * (p - 1) / p)
             if p > 1
@@ -294,7 +291,10 @@ def summary_rows(results: dict) -> list[dict]:
                 ratio = v["hlo_bytes"] / v["model_bytes"]
                 row(case, f"{name}_hlo_over_model", ratio, "1 +- 0.05", abs(ratio - 1) <= 0.05)
             g = v["gathered_fields"]
-            row(case, f"{name}_gathered_fields", g, 0, g < 1e-9)
+            if name in ("projection_slab", "helmholtz_slab", "step_halo"):
+                row(case, f"{name}_gathered_fields", g, "<= 0", g < 1e-9)
+            else:  # what XLA's own partitioning gathers (IBM windows in coupled_*)
+                row(case, f"{name}_gathered_fields", g)
     return rows
 
 

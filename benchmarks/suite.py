@@ -81,7 +81,7 @@ def rows_for(name: str, results: dict) -> list[dict]:
     fn = getattr(module, "summary_rows", None) or FALLBACK_ROWS.get(name)
     if fn is None:
         return [row(name, "result keys", ", ".join(sorted(results))[:80])]
-    return fn(results)
+    return [{**row(None, None, None), **r} for r in fn(results)]  # every key present
 
 
 def _accuracy_rows(r: dict) -> list[dict]:
@@ -165,11 +165,17 @@ def _fmt(v) -> str:
     return str(v)
 
 
-def markdown(rows: list[dict], mach: dict) -> str:
-    """The suite table, grouped by benchmark, with the machine named."""
+def markdown(rows: list[dict], mach: dict, runs: list[dict] = ()) -> str:
+    """The suite table, grouped by benchmark, with the machine named and, for
+    benchmarks read from stored results, when and at which commit they ran."""
     lines = [
         f"Machine: {mach.get('cpu_model', '?')}, {mach.get('cpu_count')} cores, "
         f"{mach.get('device')} ({mach.get('devices')} device(s)), jax {mach.get('jax')}.",
+    ]
+    stored = [f"{r['name']} ({r['stored']})" for r in runs if r.get("stored")]
+    if stored:
+        lines.append("Read from stored results: " + ", ".join(stored) + ".")
+    lines += [
         "",
         "| benchmark | case | metric | value | target | met |",
         "|---|---|---|---|---|---|",
@@ -279,8 +285,7 @@ def main(argv: list[str]) -> dict:
             rows.append(dict(row(name, "run", f"failed (rc {rec['rc']})"), benchmark=name))
             continue
         res = json.loads(pathlib.Path(rec["json"]).read_text())
-        tag = name if name not in reuse else f"{name} (stored {rec['stored']})"
-        got = [dict(r, benchmark=tag) for r in rows_for(name, res)]
+        got = [dict(r, benchmark=name) for r in rows_for(name, res)]
         rows.extend(got)
         print(f"   {rec['wall_s']:.0f} s, {len(got)} rows", flush=True)
         for r in got:
@@ -293,7 +298,7 @@ def main(argv: list[str]) -> dict:
     suite["rows"] = rows
     suite["machine"]["load_average_end"] = __import__("os").getloadavg()
     path = write_json(suite, args.json or out_dir / "suite.json")
-    (out_dir / "suite.md").write_text(markdown(rows, mach))
+    (out_dir / "suite.md").write_text(markdown(rows, mach, suite["runs"]))
     fig = plot_targets(rows, out_dir / "suite_targets.png")
     print(f"wrote {path}, {out_dir / 'suite.md'}" + (f", {fig}" if fig else ""))
     failed = [r["name"] for r in suite["runs"] if r["rc"] != 0]

@@ -38,7 +38,7 @@ def test_stored_results_give_rows(name):
     for r in rows:
         assert set(r) == KEYS
         assert r["met"] in (True, False, None)
-        if r["met"] is not None:
+        if r["met"] is not None and suite._bound(r["target"]) is not None:
             op, bound = suite._bound(r["target"])
             v = r["value"]
             assert r["met"] == (v >= bound if op == ">=" else v <= bound), r

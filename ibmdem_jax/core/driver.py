@@ -157,6 +157,7 @@ def _forcing(jitted):
         return jitted(*args, jnp.asarray(bool(force)))
 
     run._cache_size = jitted._cache_size
+    run.lower = lambda *args, force=False: jitted.lower(*args, jnp.asarray(bool(force)))
     return run
 
 

@@ -15,7 +15,7 @@ import equinox as eqx
 import numpy as np
 
 from ..core.validate import check_choice, check_range, check_shape, check_unit_vector, is_concrete
-from .memory import check_memory
+from .limits import check_fixed_dt, check_memory
 
 BOUNDARY_TYPES = ("periodic", "no-slip", "free-slip")
 GEOMETRIES = ("cartesian", "axisymmetric")
@@ -311,7 +311,7 @@ class Scene(eqx.Module):
     ``numerics`` the static numerical choices. Cross-part invariants:
     fluid effects need a domain and a fluid; contacts and ibm need particles;
     all parts agree on the number of dimensions; the grid of a fluid scene
-    fits in the device's free memory (:mod:`.memory`, estimated before
+    fits in the device's free memory (:mod:`.limits`, estimated before
     anything is allocated).
     """
 
@@ -357,30 +357,7 @@ class Scene(eqx.Module):
             self._check_axisymmetric()
         if self.domain is not None and "fluid" in fx:
             check_memory(self.domain.cells, self.numerics.dtype)
-            self._check_fixed_dt()
-
-    def _check_fixed_dt(self):
-        """A fixed ``time.dt`` within the advective limit ``u_ref dt / h <= 1``
-        (the explicit advection's Courant bound, the top of ``time.cfl``'s
-        range); ``u_ref`` defaults to the largest initial particle speed. The
-        viscous term sets no bound here: the coupled scenes integrate it by
-        Crank-Nicolson, and the fluid scenes check their own scheme."""
-        tc = self.time
-        if tc.dt is None or not is_concrete(tc.dt):
-            return
-        u_ref = tc.u_ref
-        if u_ref is None and self.particles is not None and is_concrete(self.particles.velocity):
-            u_ref = float(np.max(np.linalg.norm(np.asarray(self.particles.velocity), axis=-1)))
-        if not u_ref:
-            return
-        h = min(self.domain.spacing)
-        limit = h / float(u_ref)
-        if float(tc.dt) > limit:
-            raise ValueError(
-                f"time.dt = {float(tc.dt):g} s is above the stability limit {limit:.4g} s "
-                f"(advective Courant number u_ref dt / h <= 1, u_ref = {float(u_ref):.4g} m/s, "
-                f"h = {h:.4g} m); allowed (0, {limit:.4g}]"
-            )
+            check_fixed_dt(self.time, self.domain, self.particles)
 
     def _check_axisymmetric(self):
         """An (r, z) scene: one sphere on the axis, moving along it, axial gravity."""

@@ -11,7 +11,7 @@ slow test also steps the scenes that build: two free steps of the assembled
 run from its initial state must leave every state leaf finite.
 
 Also: a grid that cannot fit in memory is refused before anything is
-allocated (:mod:`ibmdem_jax.scene.memory`), and the estimate's words per
+allocated (:mod:`ibmdem_jax.scene.limits`), and the estimate's words per
 cell cover XLA's own buffer assignment of a coupled step.
 """
 
@@ -28,7 +28,7 @@ from hypothesis import strategies as st
 
 import ibmdem_jax as ib
 from ibmdem_jax.api.result import get_spec, resolve
-from ibmdem_jax.scene import memory
+from ibmdem_jax.scene import limits as memory
 
 SCENES = sorted(s.name for s in ib.scenes())
 BAD_FLOATS = (math.nan, math.inf, -math.inf)

@@ -1,6 +1,9 @@
-"""Memory a scene's grid needs, estimated before anything is allocated.
+"""Limits a scene is checked against before anything is allocated.
 
-A run holds its state and the temporaries of one compiled step at once. For
+:func:`check_fixed_dt`: a fixed outer step within the advective Courant
+bound. :func:`check_memory`: the grid fits in the device's free memory.
+
+Memory: a run holds its state and the temporaries of one compiled step at once. For
 the coupled step, XLA's buffer assignment (``compiled.memory_analysis()``:
 arguments + outputs + temporaries - aliased) gives, per grid cell, in units
 of the float size (measured on the rebound and settling scenes at 24x24x42 to
@@ -86,3 +89,28 @@ def cells_fitting(free_bytes: int, dtype: str = "float64") -> int:
     """The largest cell count :func:`check_memory` accepts with ``free_bytes`` free."""
     word = 4 if dtype == "float32" else 8
     return int(np.floor(USABLE * free_bytes / (ARRAYS_PER_CELL * word)))
+
+
+def check_fixed_dt(time, domain, particles) -> None:
+    """A fixed ``time.dt`` within the advective limit ``u_ref dt / h <= 1``
+    (the explicit advection's Courant bound, the top of ``time.cfl``'s
+    range); ``u_ref`` defaults to the largest initial particle speed. The
+    viscous term sets no bound here: the coupled scenes integrate it by
+    Crank-Nicolson, and the fluid scenes check their own scheme."""
+    from ..core.validate import is_concrete
+
+    if time.dt is None or not is_concrete(time.dt):
+        return
+    u_ref = time.u_ref
+    if u_ref is None and particles is not None and is_concrete(particles.velocity):
+        u_ref = float(np.max(np.linalg.norm(np.asarray(particles.velocity), axis=-1)))
+    if not u_ref:
+        return
+    h = min(domain.spacing)
+    limit = h / float(u_ref)
+    if float(time.dt) > limit:
+        raise ValueError(
+            f"time.dt = {float(time.dt):g} s is above the stability limit {limit:.4g} s "
+            f"(advective Courant number u_ref dt / h <= 1, u_ref = {float(u_ref):.4g} m/s, "
+            f"h = {h:.4g} m); allowed (0, {limit:.4g}]"
+        )
