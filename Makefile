@@ -30,9 +30,7 @@ slow: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m pip install -q -e '.[bench]'
-	$(BIN)/python benchmarks/run.py fluid
-	$(BIN)/python benchmarks/run.py dem
-	$(BIN)/python benchmarks/run.py accuracy
+	$(BIN)/python benchmarks/run.py all
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
