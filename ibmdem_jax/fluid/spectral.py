@@ -128,7 +128,12 @@ def _pad_numpy(eye, bc, normal):
 
 
 #: Wall axes up to this many cells are transformed by a dense eigenvector matrix.
-DENSE_MAX = 128
+#: The projection on the 2-core CPU, float32, dense against the fast DCT/DST
+#: path: walls on all axes, 64x64xn: 12.8 / 21.6 ms (n = 140), 28.9 / 43.9
+#: (192), 38.2 / 55.0 (256); walls on z only: 26.9 / 30.3, 36.0 / 37.9,
+#: 42.2 / 44.0; the 3D rebound step at 80x80x140 1.28x faster. (XLA:CPU's
+#: matmuls run multi-threaded, its FFTs on one thread.)
+DENSE_MAX = 256
 
 
 def _dense_basis(n: int, bc: tuple, role_is_normal: bool, scalar: bool):

@@ -49,8 +49,11 @@ def test_dry_scene_has_no_fft_and_no_fluid_operator(scene, kw):
 
 
 def test_coupled_scene_traces_the_fluid_control():
+    """The control: a coupled scene does trace the fluid's operators and its
+    spectral solves (FFTs, or the dense eigenvector matmuls of wall axes up
+    to ``fluid.spectral.DENSE_MAX`` cells)."""
     _, prims, scopes = _rebound()
-    assert "fft" in prims and FLUID <= scopes
+    assert ("fft" in prims or "dot_general" in prims) and FLUID <= scopes
 
 
 @pytest.mark.parametrize("geometry", ["3d", "axisymmetric"])
