@@ -11,6 +11,8 @@ Units are SI throughout: m, s, kg, Pa s.
 
 from __future__ import annotations
 
+import math
+
 import equinox as eqx
 import numpy as np
 
@@ -265,6 +267,24 @@ class Contact(eqx.Module):
                 f"contact.steps_per_tc = {self.steps_per_tc!r}; allowed integers in [1, inf)"
             )
         check_choice("contact.coefficients", self.coefficients, ("paper", "exact"))
+        if is_concrete(self.e_max) and is_concrete(self.t_c):
+            self._check_substeps()
+
+    def _check_substeps(self):
+        """The DEM substep ``t_c / steps_per_tc`` resolves the spring:
+        ``dt omega_n <= 1`` with ``omega_n^2 = k_n / m_eff`` (velocity Verlet's
+        bound, checked again at run time), i.e. ``steps_per_tc >= t_c
+        omega_n = sqrt(pi^2 + ln^2 e_max)`` for the paper's coefficients."""
+        from ..dem.contact import normal_coeffs
+
+        khat, _ = normal_coeffs(float(self.e_max), float(self.t_c), self.coefficients)
+        need = math.ceil(float(self.t_c) * math.sqrt(float(khat)) - 1e-9)
+        if self.steps_per_tc < need:
+            raise ValueError(
+                f"contact.steps_per_tc = {self.steps_per_tc} leaves a DEM substep above "
+                f"1/omega_n at e_max = {float(self.e_max):g} ({self.coefficients} "
+                f"coefficients); allowed integers in [{need}, inf)"
+            )
 
 
 class Numerics(eqx.Module):

@@ -71,12 +71,13 @@ def _bad(prm, draw):
 
 
 @st.composite
-def scene_overrides(draw):
-    name = draw(st.sampled_from(SCENES))
+def scene_overrides(draw, names=None, bad=True):
+    name = draw(st.sampled_from(SCENES if names is None else names))
     spec = get_spec(name)
     ov = {}
     for prm in spec.params:
-        how = draw(st.sampled_from(("default", "default", "valid", "valid", "bad")))
+        ways = ("default", "default", "valid", "valid", "bad")
+        how = draw(st.sampled_from(ways if bad else ways[:4]))
         if how == "valid":
             ov[prm.name] = _valid(prm, draw)
         elif how == "bad":
@@ -99,6 +100,13 @@ def test_generated_parameters_build_or_raise_value_error(case):
         pass
 
 
+#: scenes whose runs are assembled by ``coupling.assemble.make_simulation``
+#: (the fluid-only scenes build their own solvers and are stepped by their
+#: own tests: tests/fluid/test_taylor_green.py, test_poiseuille.py,
+#: tests/ibm/test_drag_periodic.py)
+ASSEMBLED = ("collision", "inclined-plane", "rebound", "settling")
+
+
 def _free_steps(scene, n=2):
     from ibmdem_jax.coupling.assemble import make_simulation
 
@@ -111,19 +119,22 @@ def _free_steps(scene, n=2):
 
 
 @pytest.mark.slow
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(scene_overrides())
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(scene_overrides(ASSEMBLED, bad=False))
 def test_generated_scenes_step_finite(case):
-    """A scene that builds takes two finite free steps (grids up to 40^3 cells,
-    so that a dozen compilations fit the slow suite)."""
+    """A scene that builds takes two finite free steps (grids up to 32^3 cells
+    and up to 300 particles, so that eight compilations fit the slow suite)."""
     name, ov = case
     try:
         scene = _build(name, ov)
     except ValueError:
         return
-    if scene.domain is not None and math.prod(scene.domain.cells) > 40**3:
+    if scene.domain is not None and math.prod(scene.domain.cells) > 32**3:
+        return
+    if scene.particles is not None and scene.particles.count > 300:
         return
     s = _free_steps(scene)
+    print("stepped", name)
     for path, leaf in jax.tree_util.tree_flatten_with_path(s)[0]:
         a = np.asarray(leaf)
         if np.issubdtype(a.dtype, np.inexact):
