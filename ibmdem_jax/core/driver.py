@@ -150,6 +150,16 @@ def make_chunk(
     return _forcing(run)
 
 
+def _host(x) -> np.ndarray:
+    """``x`` on the host; an array spread over several processes' devices is
+    gathered first (``multihost_utils.process_allgather``)."""
+    if isinstance(x, jax.Array) and not x.is_fully_addressable:
+        from jax.experimental import multihost_utils
+
+        return np.asarray(multihost_utils.process_allgather(x, tiled=True))
+    return np.asarray(x)
+
+
 def _forcing(jitted):
     """``run(state, n_active, *rest, force=False)`` around ``jitted(..., force)``."""
 
@@ -340,8 +350,8 @@ def rollout(
             if batched:
                 state, n_done, result, obs = run(state, jnp.int32(want), jnp.asarray(codes))
                 pieces.append(jax.tree_util.tree_map(lambda x, n=want: np.asarray(x)[:n], obs))
-                codes = np.asarray(result)
-                steps_of += np.asarray(n_done)
+                codes = _host(result)
+                steps_of += _host(n_done)
                 done += want
                 if bar is not None:
                     bar.update(want)
