@@ -61,18 +61,11 @@ PARTICLE_MODES = ("shard", "replicate")
 
 
 def grid_mesh(devices=None, axis: str = AXIS) -> Mesh:
-    """One-axis mesh ``(axis,)`` over ``devices`` (default ``jax.devices()``,
-    all global devices). The axis type is ``Auto``: shardings are propagated
-    by the compiler through unannotated code (``jax.make_mesh``'s default in
-    jax 0.10 is ``Explicit``, which refuses the fluid's flat gathers)."""
-    devices = list(jax.devices() if devices is None else devices)
-    if not devices:
-        raise ValueError("devices = []; allowed: one or more jax devices")
-    axis_type = getattr(jax.sharding, "AxisType", None)
-    kw = {} if axis_type is None else {"axis_types": (axis_type.Auto,)}
-    if hasattr(jax, "make_mesh"):
-        return jax.make_mesh((len(devices),), (axis,), devices=devices, **kw)
-    return Mesh(np.array(devices), (axis,), **kw)
+    """One-axis mesh ``(axis,)`` over ``devices`` (default ``jax.devices()``),
+    ``Auto`` axis type (:func:`~ibmdem_jax.core.sharding.one_axis_mesh`)."""
+    from .sharding import one_axis_mesh
+
+    return one_axis_mesh(devices, axis)
 
 
 def _is_array(x) -> bool:

@@ -84,18 +84,24 @@ class BatchLayout:
         return NamedSharding(self.mesh, PartitionSpec())
 
 
-def batch_mesh(devices=None) -> Mesh:
-    """One-axis mesh ``('batch',)`` over ``devices`` (default ``jax.devices()``,
-    all global devices). The axis type is ``Auto`` (sharding propagated by the
-    compiler, as for ``jax.jit`` of unannotated code)."""
+def one_axis_mesh(devices, name: str) -> Mesh:
+    """One-axis mesh ``(name,)`` over ``devices`` (default ``jax.devices()``,
+    all global devices). The axis type is ``Auto``: shardings are propagated
+    by the compiler through unannotated code (``jax.make_mesh``'s default in
+    jax 0.10 is ``Explicit``, which refuses the fluid's flat gathers)."""
     devices = list(jax.devices() if devices is None else devices)
     if not devices:
         raise ValueError("devices = []; allowed: one or more jax devices")
     axis_type = getattr(jax.sharding, "AxisType", None)
     kw = {} if axis_type is None else {"axis_types": (axis_type.Auto,)}
     if hasattr(jax, "make_mesh"):
-        return jax.make_mesh((len(devices),), (AXIS,), devices=devices, **kw)
-    return Mesh(np.array(devices), (AXIS,), **kw)
+        return jax.make_mesh((len(devices),), (name,), devices=devices, **kw)
+    return Mesh(np.array(devices), (name,), **kw)
+
+
+def batch_mesh(devices=None) -> Mesh:
+    """One-axis mesh ``('batch',)`` over ``devices`` (:func:`one_axis_mesh`)."""
+    return one_axis_mesh(devices, AXIS)
 
 
 def padded_size(n: int, n_devices: int) -> int:
