@@ -340,7 +340,12 @@ def _coupled_simulation(scene, grid, space, params, dtype, common, pairs, hooks=
     inertia = num.inertia if num.inertia is not None else ReducedMass()
     forcing = num.forcing if num.forcing is not None else PenalisedForcing()
     sp = scene.particles
-    inertia.check(float(np.min(sp.density)), float(scene.fluid.rho))
+    inertia.check(
+        float(np.min(sp.density)),
+        float(scene.fluid.rho),
+        "rotation" in scene.effects,
+        2 * float(np.min(sp.radius)) / min(scene.domain.spacing),
+    )
     eff = dem_effects(scene, coefficients=scene.contact.coefficients)
     walls = _walls(scene, dtype)
     opts = dict(

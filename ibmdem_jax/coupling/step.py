@@ -33,10 +33,9 @@ dry contact still lasts t_c and restitutes e_max), and the external force
 torque ``-rho I_T``. A sphere at rest on a wall in still fluid has ``f = 0``
 and the wall carries exactly its buoyant weight ``(rho_p - rho) V g``; a
 sphere at terminal velocity has a drag ``-rho I_F`` equal to its buoyant
-weight. Stability: the internal-fluid term is explicit (it lags one step);
-a model of the lag gives the amplification ``-rho/(rho_p - rho)`` per step,
-so the scheme needs ``rho_p/rho > 2`` (the paper's range is 2 <= rho_p/rho
-<= 100). The scenes refuse lower ratios (see ``MIN_DENSITY_RATIO``).
+weight. The internal-fluid term is explicit (it lags one step), so this
+model needs ``rho_p/rho > 2`` (derived below; the paper's range is
+2 <= rho_p/rho <= 100).
 
 Option ``inertia='explicit'`` (not the paper's; after Uhlmann 2005 and Kempe &
 Froehlich 2012): the internal-fluid momentum change is *measured* on the grid,
@@ -48,6 +47,45 @@ rho I_F`` and the DEM integrates the true mass,
 spurious lagged kick ``-rho V dU`` of the internal fluid on the reduced mass;
 measured on the St = 152 rebound (D/dx = 8) it doubles the first apex.
 ``force``/``torque`` then hold ``F_s``/``T_s``.
+
+Stability in the density ratio (derivation). The resolved fluid returns
+the inertial reaction to a change of particle velocity one step late: the
+forcing of step n imposes U^n, and the reaction to ``dU^n = U^n - U^{n-1}``
+enters the force held over step n, which sets U^{n+1}. With the DEM
+integrating the density ``rho_D``, a compensated virtual mass ``C rho V
+dU^n/dt`` on the force side and a lagged reaction ``-c rho V dU^n/dt``, the
+acceleration ``a^n = (U^{n+1} - U^n)/dt`` obeys
+
+    rho_D a^n = (C - c) rho a^{n-1} + (smooth forces),
+
+so a perturbation grows by ``G = (C - c) rho / rho_D`` per step; the scheme
+is stable for ``|G| < 1``, i.e. ``rho_p/rho > |C - c| - C`` (+1 for the
+reduced mass):
+
+- ``inertia='implicit'`` (eq. (3)): ``rho_D = rho_p - rho``, ``C = 0``, and
+  the lagged internal fluid gives ``c = 1``: stable for ``rho_p/rho > 2``;
+- ``inertia='explicit'``, translation: ``rho_D = rho_p + C_M rho``; the
+  internal fluid is measured (no lag) and ``c = c_t`` is the part of the
+  added-mass reaction the grid returns within one step. Measured with
+  ``C_M = 0`` (axisymmetric): onset between rho_p/rho = 0.35 and 0.4 at
+  D/dx 10, above 0.5 at D/dx 5 and below 0.3 at D/dx 20, so
+  ``c_t ~ 3.7 / (D/dx)`` (the continuum added mass is 1/2). The model is
+  unconditionally stable for ``C_M > c_t / 2``; measured, the onset falls to
+  0.07-0.085 with ``C_M = 1/2`` (a period-4 oscillation: the pressure
+  predictor spreads part of the reaction over a second step, which the
+  one-step model leaves out) and below 0.005 with ``C_M = 1``;
+- ``inertia='explicit'``, rotation: ``rho_D = rho_p + C_R rho`` for the
+  moment of inertia; a sphere has no rotational added mass, but the
+  indicator's shell returns a lagged spin ``c = c_r``: measured growth
+  factors per step 1.46 at rho_p/rho = 0.5 and 0.93 at 0.8 (``C_R = 0``,
+  3D, D/dx 8), i.e. ``c_r ~ 0.73``; the onset is 1.05 at D/dx 5 and below
+  0.6 at D/dx 12: ``c_r ~ 5.5 / (D/dx)``, the shell of the indicator. The
+  virtual inertia ``C_R = 1 > c_r / 2`` (Schwarz, Kempe & Froehlich 2015)
+  removes the limit.
+
+The limits the models enforce (``models.MeasuredInternal.TRANSLATION_LAG``,
+``MIN_TRANSLATION``, ``ROTATION_LAG``) are these onsets with a margin; below them the build
+refuses the scene and names the setting that accepts it.
 
 Collisions and added mass (``added_mass = C_M``, explicit inertia only). The
 DEM resolves a contact (t_c = 1e-4 s) inside one fluid step, so the fluid
@@ -130,7 +168,8 @@ from .models import (
     sphere_volume,
 )
 
-#: Smallest supported rho_p / rho_f (explicit internal-fluid term, see module doc).
+#: Smallest rho_p / rho_f of the paper's eq. (3) coupling (module doc);
+#: ``InertiaModel.min_ratio`` gives each model's own limit.
 MIN_DENSITY_RATIO = ReducedMass.MIN_RATIO
 
 
@@ -164,8 +203,9 @@ class CoupledState(eqx.Module):
     (prescribed motion); ``force`` (N, d) [N] and ``torque`` (N, 3) [N m]: the
     hydrodynamic force/torque the inertia model reports; ``drag`` (N, d) [N]:
     ``-rho I_F``, the dynamic surface force minus the internal-fluid inertia;
-    ``prev_vel`` (N, d) [m/s]: the particle velocity the previous step's
-    forcing used; ``vel_min``/``vel_max`` (N, d) [m/s]: per-component extrema
+    ``prev_vel`` (N, d) [m/s] and ``prev_omega`` (N, 3) [rad/s]: the
+    particle velocities the previous step's forcing used;
+    ``vel_min``/``vel_max`` (N, d) [m/s]: per-component extrema
     of the velocity over the DEM substeps of the last step (a contact lasts
     ~t_c << dt, so the impact and rebound speeds are read from these, not
     from the step ends)."""
@@ -176,6 +216,7 @@ class CoupledState(eqx.Module):
     torque: jax.Array
     drag: jax.Array
     prev_vel: jax.Array
+    prev_omega: jax.Array
     vel_min: jax.Array
     vel_max: jax.Array
 
@@ -334,7 +375,7 @@ def make_coupled_step(
         else:
             dem = particles
         v0 = particles.vel
-        return CoupledState(fl, dem, zf, zt, zf, v0, v0, v0)
+        return CoupledState(fl, dem, zf, zt, zf, v0, particles.omega, v0, v0)
 
     def step_fn(state: CoupledState, params: CoupledParams) -> CoupledState:
         p = state.particles
@@ -349,14 +390,14 @@ def make_coupled_step(
                 i_f, i_t, rho, params.rho_p
             )
             dem = eqx.tree_at(lambda q: q.pos, p, p.pos + dt * p.vel)
-            return CoupledState(fluid, dem, force, torque, drag, p.vel, p.vel, p.vel)
+            return CoupledState(fluid, dem, force, torque, drag, p.vel, p.omega, p.vel, p.vel)
         dmom = None
         if inertia.needs_internal_momentum:
             m0, l0 = internal_momentum(state.fluid.u, p, win)
             m1, l1 = internal_momentum(fluid.u, p, win)
             dmom = (m1 - m0, l1 - l0)
         held = jax.named_call(inertia.held_force, name="force_integration")(
-            i_f, i_t, dmom, p, state.prev_vel, params, dt
+            i_f, i_t, dmom, p, (state.prev_vel, state.prev_omega), params, dt
         )
         dem = eqx.tree_at(
             lambda s: s.particles, state.dem, with_density(state.dem.particles, params)
@@ -372,7 +413,7 @@ def make_coupled_step(
             observe=lambda s: s.particles.vel,
         )
         vmin, vmax = jnp.min(vs, axis=0), jnp.max(vs, axis=0)
-        return CoupledState(fluid, dem, held.force, held.torque, drag, p.vel, vmin, vmax)
+        return CoupledState(fluid, dem, held.force, held.torque, drag, p.vel, p.omega, vmin, vmax)
 
     return init_fn, jax.named_call(step_fn, name="ibm_dem_step")
 

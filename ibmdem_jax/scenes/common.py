@@ -23,11 +23,13 @@ def contact_part(p: dict) -> Contact:
 def numerics_part(p: dict, coupled: bool) -> Numerics:
     """:class:`~ibmdem_jax.scene.Numerics` from ``dtype``, ``solver`` (and
     ``advection`` if given); a coupled scene also gets its inertia model
-    (``inertia``, ``added_mass``; the density ratio checked against the model's
-    range) and forcing model (``forcing``)."""
+    (``inertia``, ``added_mass``, ``virtual_inertia``; the density ratio
+    checked against the model's range, with rotation unless the geometry is
+    axisymmetric) and forcing model (``forcing``)."""
     kw = dict(dtype=p["dtype"], solver=p["solver"], advection=p.get("advection", "central"))
     if coupled:
-        inertia = inertia_model(p["inertia"], p["added_mass"])
-        inertia.check(p["rho_p"], p["rho_f"])
+        inertia = inertia_model(p["inertia"], p["added_mass"], p.get("virtual_inertia", 0.0))
+        rotates = p.get("geometry", "3d") != "axisymmetric"
+        inertia.check(p["rho_p"], p["rho_f"], rotates, p.get("resolution", 5))
         kw.update(inertia=inertia, forcing=forcing_model(p["forcing"]))
     return Numerics(**kw)

@@ -31,14 +31,22 @@ approach; the film cavitates on separation). The paper's literal model is
 kick of eq. (3) and the film's suction on separation (module docs of
 ``coupling.step`` and ``dem.particles``).
 
-Supported density ratios: ``rho_p / rho_f > 2`` (the inertia models'
-range, ``coupling.models``); lower ratios are refused at build time.
+Density ratios: each inertia model has its stable range, derived and
+measured in ``coupling.step``: ``inertia='implicit'`` needs
+``rho_p / rho_f > 2``; the default ``inertia='explicit' added_mass=0.5``
+accepts ``rho_p / rho_f > 0.15`` without rotation (axisymmetric) and
+``> 7 / (D/dx)`` with it (0.875 at D/dx 8), and ``virtual_inertia=1`` (a
+compensated virtual moment of inertia) extends the 3D range to 0.15. A
+light sphere rises; outside the range the build refuses the ratio and
+names the setting that accepts it.
 
 The run is assembled from the scene by ``coupling.assemble.make_simulation``.
-Time step: ``dt = cfl h / u_ref`` with ``u_ref`` the larger of
-``release_velocity`` and the Schiller-Naumann terminal velocity of an
-unbounded sphere (capped so that ``nu dt / h^2 <= diffusion_number``); Crank-Nicolson
-viscous terms; DEM substeps resolve t_c with ``steps_per_tc`` steps.
+Time step: ``dt = cfl h / u_ref`` with ``u_ref`` the largest of
+``release_velocity``, the Schiller-Naumann terminal velocity of an
+unbounded sphere and the viscous speed ``nu / D`` (a neutrally buoyant
+sphere has no terminal velocity), capped so that ``nu dt / h^2 <=
+diffusion_number``; Crank-Nicolson viscous terms; DEM substeps resolve t_c
+with ``steps_per_tc`` steps.
 
 Metrics: ``terminal_velocity`` (max downward speed [m/s]), ``reynolds``
 (rho_f v D / mu), ``stokes_dry`` (rho_p v D / (9 mu)), ``stokes``
@@ -128,7 +136,9 @@ def build(p: dict, name: str = "settling") -> Scene:
     if p["lubrication"]:
         fx.add("lubrication")
     u_ref = max(
-        p["release_velocity"], schiller_naumann_velocity(D, p["rho_p"], p["rho_f"], p["mu"])
+        p["release_velocity"],
+        schiller_naumann_velocity(D, p["rho_p"], p["rho_f"], p["mu"]),
+        p["mu"] / (p["rho_f"] * D),
     )
     _check_free_phase(p, h, u_ref)
     return Scene(

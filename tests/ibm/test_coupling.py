@@ -65,12 +65,54 @@ def test_resting_sphere_feels_buoyant_weight_and_stays_put(inertia, c_m):
     assert abs(float(state.force[0, -1])) < 1e-6 * w_b  # no hydrodynamic force
 
 
-@pytest.mark.parametrize("rho_p", [1500.0, 2000.0, 800.0])
-def test_density_ratio_below_stable_range_is_refused(rho_p):
+@pytest.mark.parametrize(
+    "kw,limit,accepting",
+    [
+        # eq. (3): |G| = rho/(rho_p - rho) < 1
+        (
+            dict(rho_p=1500.0, inertia="implicit", added_mass=0.0),
+            "2",
+            "added_mass=0.5 virtual_inertia=0",
+        ),
+        (
+            dict(rho_p=2000.0, inertia="implicit", added_mass=0.0),
+            "2",
+            "added_mass=0.5 virtual_inertia=0",
+        ),
+        # measured internal fluid, 3D at D/dx 8: the lagged spin c_r = 7/8
+        (dict(rho_p=800.0), "0.875", "added_mass=0.5 virtual_inertia=1"),
+        # no added mass, axisymmetric D/dx 10: the lagged added mass c_t = 5/10
+        (
+            dict(rho_p=400.0, added_mass=0.0, geometry="axisymmetric", resolution=10),
+            "0.5",
+            "added_mass=0.5 virtual_inertia=0",
+        ),
+        # below every model's floor
+        (dict(rho_p=10.0, added_mass=1.0, virtual_inertia=1.0), "0.02", "no inertia model"),
+    ],
+)
+def test_density_ratio_below_stable_range_is_refused(kw, limit, accepting):
     spec = registry.get("settling")
-    p = spec.resolve(rho_p=rho_p, rho_f=1000.0)
-    with pytest.raises(ValueError, match=r"rho_p/rho_f .* allowed \(2, inf\)"):
+    p = spec.resolve(rho_f=1000.0, **kw)
+    with pytest.raises(
+        ValueError, match=rf"rho_p/rho_f = .*allowed rho_p/rho_f > {limit} .*{accepting}"
+    ):
         spec.build(p)
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [
+        dict(rho_p=1000.0),  # neutrally buoyant, 3D D/dx 8 (limit 0.875)
+        dict(rho_p=500.0, virtual_inertia=1.0),
+        dict(rho_p=300.0, geometry="axisymmetric"),
+        dict(rho_p=1e6),  # rho_p/rho_f = 1000
+    ],
+)
+def test_density_ratio_inside_the_stable_range_builds(kw):
+    spec = registry.get("settling")
+    p = spec.resolve(rho_f=1000.0, **kw)
+    assert spec.build(p).particles.density[0] == kw["rho_p"]
 
 
 def test_too_coarse_resolution_is_refused():
