@@ -204,6 +204,7 @@ def make_simulation(
     pairs: bool | None = None,
     spectral=None,
     stencils=None,
+    extra_terms=(),
 ) -> Simulation:
     """Assemble the run of ``scene`` (module doc).
 
@@ -216,6 +217,8 @@ def make_simulation(
             e.g. the slab transforms of :mod:`ibmdem_jax.core.slab_spectral`.
         stencils: replaces the fluid's stencil operators (``fluid.navier_stokes``),
             e.g. :func:`ibmdem_jax.core.halo.halo_map` per slab.
+        extra_terms: further fluid rate terms ``term(u, params) -> rates``
+            (``fluid.navier_stokes``), e.g. ``fluid.boundaries.sliding_wall_term``.
 
     Returns:
         a :class:`Simulation`.
@@ -264,11 +267,11 @@ def make_simulation(
         space=space,
         solver=num.solver,
     )
+    hooks = (spectral, stencils, tuple(extra_terms))
     if kind == "fluid":
-        return _fluid_simulation(scene, grid, params, dtype, common, (spectral, stencils))
+        return _fluid_simulation(scene, grid, params, dtype, common, hooks)
     if kind == "dem":
         return _dem_simulation(scene, params, dtype, common, pairs)
-    hooks = (spectral, stencils)
     return _coupled_simulation(scene, grid, space, params, dtype, common, pairs, hooks)
 
 
@@ -276,7 +279,7 @@ def _advection(scene):
     return scene.numerics.advection if "advection" in scene.effects else None
 
 
-def _fluid_simulation(scene, grid, params, dtype, common, hooks=(None, None)):
+def _fluid_simulation(scene, grid, params, dtype, common, hooks=(None, None, ())):
     init, fstep = navier_stokes(
         grid,
         common["dt"],
@@ -286,6 +289,7 @@ def _fluid_simulation(scene, grid, params, dtype, common, hooks=(None, None)):
         body_force="body_force" in scene.effects,
         spectral=hooks[0],
         stencils=hooks[1],
+        extra_terms=hooks[2],
     )
     state = init(tuple(jnp.zeros(grid.shape, dtype) for _ in range(grid.ndim)))
 
@@ -335,7 +339,7 @@ def _dem_simulation(scene, params, dtype, common, pairs):
     )
 
 
-def _coupled_simulation(scene, grid, space, params, dtype, common, pairs, hooks=(None, None)):
+def _coupled_simulation(scene, grid, space, params, dtype, common, pairs, hooks=(None, None, ())):
     num = scene.numerics
     inertia = num.inertia if num.inertia is not None else ReducedMass()
     forcing = num.forcing if num.forcing is not None else PenalisedForcing()
@@ -357,6 +361,7 @@ def _coupled_simulation(scene, grid, space, params, dtype, common, pairs, hooks=
         forcing=forcing,
         spectral=hooks[0],
         stencils=hooks[1],
+        extra_terms=hooks[2],
     )
     dt, n_sub = common["dt"], common["n_sub"]
     init, free_step = make_coupled_step(

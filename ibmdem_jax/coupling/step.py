@@ -247,6 +247,7 @@ def make_coupled_step(
     implicit_forcing: bool | None = None,
     spectral=None,
     stencils=None,
+    extra_terms=(),
 ):
     """Build ``(init_fn, step_fn)`` of the coupled fluid + particle step, once.
 
@@ -278,6 +279,9 @@ def make_coupled_step(
             :mod:`ibmdem_jax.core.slab_spectral` for a grid across devices.
         stencils: replaces the fluid's stencil operators (``navier_stokes``'s
             argument), e.g. :func:`ibmdem_jax.core.halo.halo_map` per slab.
+        extra_terms: further fluid rate terms ``term(u, params) -> rates``
+            (``navier_stokes``'s argument), e.g.
+            :func:`ibmdem_jax.fluid.boundaries.sliding_wall_term`.
 
     Returns:
         ``init_fn(u0, particles, params, pairs=None) -> CoupledState`` and
@@ -354,6 +358,7 @@ def make_coupled_step(
         corrections=(jax.named_call(corr, name="ibm_forcing"),),
         spectral=spectral,
         stencils=stencils,
+        extra_terms=extra_terms,
     )
 
     def with_density(p: DEMParticles, params: CoupledParams) -> DEMParticles:

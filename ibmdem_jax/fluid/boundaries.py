@@ -192,3 +192,45 @@ def _gather_tables(shape: tuple, bc: tuple, role: int | None, width: int):
     if np.all(sign[: sign.size - tail] == 1.0):
         return idx, None
     return idx, sign
+
+
+def sliding_wall_term(grid, axis: int, component: int, lo: float = 0.0, hi: float = 0.0):
+    """Rate term of the two no-slip walls normal to ``axis`` sliding along
+    ``component`` at ``lo`` and ``hi`` [m/s] (static: changing them recompiles).
+
+    The stencils' ghosts are those of walls at rest (``u_g = -u_0``); a wall
+    moving at ``U_w`` has ``u_g = 2 U_w - u_0``, which adds ``2 U_w / h^2`` to
+    the Laplacian of the first cell. The term returns ``nu`` times that
+    source, ``(d,)`` tuple of rates [m/s^2] zero elsewhere. The source is
+    constant, so it is exact under Crank-Nicolson and Adams-Bashforth too;
+    advection next to the wall still sees a wall at rest, which is exact
+    where the wall-normal velocity vanishes at the wall (the advective flux
+    through a wall face is zero) and the tangential ghosts only enter
+    upwinded face values (``'central'`` is exact; ``'van_leer'`` is not).
+    With ``lo = -hi`` and the linear profile ``u = (hi - lo) (x_axis / L) + lo``
+    as the initial field this is simple shear (Couette flow), an exact
+    discrete steady state.
+    """
+    if grid.bc[axis] != ("no-slip", "no-slip"):
+        raise ValueError(f"axis = {axis}: bc {grid.bc[axis]!r}; sliding walls need no-slip walls")
+    if component == axis or not 0 <= component < grid.ndim:
+        raise ValueError(
+            f"component = {component}: allowed a tangential axis in [0, {grid.ndim}), "
+            f"not the wall-normal axis {axis}"
+        )
+    h = grid.spacing[axis]
+    n = grid.shape[axis]
+    profile = np.zeros(n)
+    profile[0], profile[-1] = 2.0 * lo / h**2, 2.0 * hi / h**2
+    shape = [1] * grid.ndim
+    shape[axis] = n
+    profile = profile.reshape(shape)
+
+    def term(u, params):
+        src = jnp.asarray(profile, u[component].dtype) * params.nu
+        return tuple(
+            jnp.broadcast_to(src, c.shape) if a == component else jnp.zeros_like(c)
+            for a, c in enumerate(u)
+        )
+
+    return term

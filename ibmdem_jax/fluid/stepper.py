@@ -140,6 +140,7 @@ def navier_stokes(
     corrections: tuple[Callable, ...] = (),
     spectral: Callable | None = None,
     stencils: Callable | None = None,
+    extra_terms: tuple[Callable, ...] = (),
 ):
     """Build ``(init_fn, step_fn)`` for incompressible Navier-Stokes.
 
@@ -165,6 +166,9 @@ def navier_stokes(
             reach ``width`` = 1 central, 2 van Leer; the Laplacian, 1), e.g.
             ``lambda op, w: core.halo.halo_map(op, grid, mesh, width=w)`` to
             run them per slab; None keeps them.
+        extra_terms: further explicit rate terms with the one signature
+            ``term(u, params) -> rates`` (a tuple over components [m/s^2]),
+            e.g. :func:`~.boundaries.sliding_wall_term`.
 
     Returns:
         ``init_fn(u0) -> FluidState`` and ``step_fn(state, params) -> FluidState``;
@@ -189,7 +193,7 @@ def navier_stokes(
         make_viscous_term(grid, lap_op) if not implicit else None,
         make_body_force_term(grid) if body_force else None,
     ]
-    terms = tuple(t for t in terms if t is not None)
+    terms = tuple(t for t in terms if t is not None) + tuple(extra_terms)
     pressure = PressureSolver(grid, solver, tol=cg_tol, preconditioner=cg_preconditioner)
     helmholtz = HelmholtzSolver(grid) if implicit else None
     if spectral is not None:
