@@ -14,6 +14,7 @@
     python benchmarks/run.py fit_gondret [--quick] [--tiers ode,axisymmetric] [--json FILE]
     python benchmarks/run.py tier_gap [--quick] [--json FILE]
     python benchmarks/run.py bounds   [--quick] [--json FILE]
+    python benchmarks/run.py collision_models [--quick] [--json FILE]
 
 ``all`` runs the suite (``benchmarks/suite.py``): every benchmark in its own
 process, then one table (``suite.md``), ``suite.json`` and a figure of every
@@ -45,6 +46,7 @@ SUITES = (
     "fit_gondret",
     "tier_gap",
     "bounds",
+    "collision_models",
 )
 
 

@@ -57,8 +57,8 @@ def load_gondret(st: int) -> tuple[np.ndarray, np.ndarray]:
 def measured_rebound(st: int) -> dict:
     """The measured rebound read off the trajectory (module doc): keys of
     :func:`~ibmdem_jax.observables.measure`, with ``impact_velocity`` the
-    stated ``u_in`` (and ``restitution`` recomputed) where the record holds
-    no approach."""
+    stated ``u_in`` (and ``restitution`` recomputed) and ``second_impact_time``
+    counted from t = 0 (the first contact) where the record holds no approach."""
     from .observables import measure
 
     t, gap = load_gondret(st)
@@ -66,6 +66,8 @@ def measured_rebound(st: int) -> dict:
     if not np.isfinite(m["impact_velocity"]):
         m["impact_velocity"] = GONDRET_CASES[st]["u_in"]
         m["restitution"] = m["rebound_velocity"] / m["impact_velocity"]
+        # nor its contact instant: t = 0 is the first contact (README)
+        m["second_impact_time"] += m["t_contact"]
     return m
 
 

@@ -26,7 +26,12 @@ measures a simulated trajectory and a measured one (like with like):
    root of their difference nearest ``t0``), i.e. where the approach flight
    meets the rebound flight;
 4. ``impact_velocity = -approach'(t*)``, ``rebound_velocity = rebound'(t*)``,
-   ``restitution = rebound_velocity / impact_velocity`` (Gondret's e).
+   ``restitution = rebound_velocity / impact_velocity`` (Gondret's e);
+5. the second impact: its contact frame is the first local minimum of the
+   gap after the first apex (the last sample if the record ends falling, as
+   the St = 27 record does); the approach parabola fitted like step 2 is
+   extrapolated to zero gap, ``second_impact_time`` is that instant minus
+   ``t*`` (the data put t = 0 at the first contact).
 
 Smooth variants (for gradients): the hard window membership is replaced by
 logistic weights of width ``soft_time`` [s] and the argmin by the softmin of
@@ -189,6 +194,23 @@ def apex(t, gap, t_contact, *, guard: float = GUARD, soft_gap: float | None = No
     return jnp.sum(w * gap)
 
 
+def second_impact(t, gap, t_contact, *, window: float = WINDOW, guard: float = GUARD):
+    """Instant [s] of the second impact (module doc, step 5): the zero of the
+    quadratic fitted to the samples in ``[t2 - guard - window, t2 - guard]``
+    before the second contact frame ``t2`` (the root nearest ``t2``; ``t2``
+    itself if the fit has no root within a window of it or holds under three
+    samples)."""
+    t = jnp.asarray(t)
+    gap = jnp.asarray(gap)
+    k = jnp.argmax(t >= t_contact + guard)
+    t2 = t[_first_minimum_index(t, gap, t[_first_maximum_after(gap, k)])]
+    w = _window_weights(t, t2 - guard - window, t2 - guard, None)
+    c = _quadratic_fit(t, gap, w, t2, window)
+    tz = _crossing(c, jnp.zeros_like(c), t2, window)
+    ok = (jnp.sum(w) >= 2.5) & jnp.all(jnp.isfinite(c))
+    return jnp.where(ok, tz, t2)
+
+
 def trajectory_misfit(t_sim, gap_sim, t_contact_sim, t_data, gap_data, *, scale: float = 1.0):
     """Residuals ``(gap_sim(t_data + t_contact_sim) - gap_data) / scale`` (N,).
 
@@ -205,10 +227,15 @@ def trajectory_misfit(t_sim, gap_sim, t_contact_sim, t_data, gap_data, *, scale:
 
 
 def measure(t, gap, **kw) -> dict:
-    """Host wrapper: :func:`rebound_observables` and :func:`apex` (hard) as floats."""
+    """Host wrapper: :func:`rebound_observables`, :func:`apex` and
+    :func:`second_impact` (hard) as floats; ``second_impact_time`` [s] is
+    counted from ``t_contact``."""
+    kw_fit = {k: kw[k] for k in ("window", "guard") if k in kw}
     t = np.asarray(t, np.float64)
     gap = np.asarray(gap, np.float64)
     with jax.enable_x64(True):
         obs = rebound_observables(jnp.asarray(t), jnp.asarray(gap), **kw)
         obs["apex_gap"] = apex(jnp.asarray(t), jnp.asarray(gap), obs["t_contact"])
+        t2 = second_impact(jnp.asarray(t), jnp.asarray(gap), obs["t_contact"], **kw_fit)
+        obs["second_impact_time"] = t2 - obs["t_contact"]
         return {k: float(v) for k, v in obs.items()}

@@ -11,11 +11,19 @@ frame has none.
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ibmdem_jax.data import measured_rebound
-from ibmdem_jax.observables import apex, contact_frame, rebound_observables, trajectory_misfit
+from ibmdem_jax.observables import (
+    apex,
+    contact_frame,
+    measure,
+    rebound_observables,
+    second_impact,
+    trajectory_misfit,
+)
 
 G = 9.81
 
@@ -48,6 +56,27 @@ def test_fits_are_exact_on_a_ballistic_bounce(v_in, e, phase, dt):
     top = float(apex(jnp.asarray(t), jnp.asarray(gap), o["t_contact"]))
     # the largest sample lies within dt of the apex: error <= g dt^2 / 8
     assert 0 <= (e * v_in) ** 2 / (2 * G) - top <= G * dt**2 / 8 + 1e-15
+
+
+@pytest.mark.parametrize(
+    "v_in, e, phase, dt, cut",
+    [(0.6, 0.7, 0.37, 1e-4, False), (0.3, 0.4, 0.8, 2e-3, False), (0.9, 0.9, 0.1, 2e-3, True)],
+)
+def test_second_impact_is_exact_on_a_ballistic_bounce(v_in, e, phase, dt, cut):
+    """The rebound flight lands at t_c + 2 e v_in / g; the approach parabola
+    through the frames before the second contact frame is exact, so its zero
+    is that instant to round-off (1e-9 s), also for a record that stops
+    falling short of the wall (``cut``: ends 0.3 dt before the landing, as the
+    St = 27 record does). Sampling every 0.1 ms (a run) and 2 ms (the data)."""
+    t, gap = bounce(v_in, e, dt=dt, phase=phase)
+    flight = 2 * e * v_in / G
+    if cut:
+        keep = t < 0.05 + flight - 0.3 * dt
+        t, gap = t[keep], gap[keep]
+    m = measure(t, gap)
+    assert abs(m["second_impact_time"] - flight) < 1e-9
+    t2 = second_impact(jnp.asarray(t), jnp.asarray(gap), m["t_contact"])
+    assert abs(float(t2) - m["t_contact"] - flight) < 1e-9
 
 
 def test_smooth_variants_converge_to_the_hard_definition():
@@ -97,3 +126,8 @@ def test_the_measured_rebounds_read_like_the_paper():
     assert abs(m152["impact_velocity"] - 0.616) < 2e-3 and abs(m152["restitution"] - 0.849) < 2e-3
     assert abs(m152["apex_gap"] - 7.466e-3) < 1e-6
     assert abs(m27["apex_gap"] - 1.9722e-3) < 1e-7 and abs(m27["restitution"] - 0.4185) < 1e-3
+    # second impact after the first contact (t = 0 in the files): St 27 42.1 ms
+    # (the README's "next impact near t = 0.042 s", extrapolated from the last
+    # three frames), St 152 83.4 ms (its frame of least gap is at 84.4 ms)
+    assert abs(m27["second_impact_time"] - 0.0421) < 1e-4
+    assert abs(m152["second_impact_time"] - 0.0834) < 1e-4

@@ -20,7 +20,10 @@ are ``params.rho_p``, the contact parameters ``params.dem``.
 Time step: ``scene.time.dt`` or ``min(cfl h / u_ref, diffusion_number h^2 /
 nu)``, rounded so that ``t_end`` is a whole number of steps; a DEM-only run
 without ``dt`` takes one contact-resolving step ``t_c / steps_per_tc`` per
-outer step. DEM substeps per outer step: ``dem.substep_count``.
+outer step. DEM substeps per outer step: ``dem.substep_count`` over the
+contact time the DEM resolves, ``contact.effective_t_c(dt)`` (``t_c``, or
+``max(t_c, N_c dt)`` for a stretched collision; that value is the ``t_c``
+leaf of ``params.dem``).
 
 Static (changing recompiles): everything but ``params`` and ``state``.
 """
@@ -161,7 +164,7 @@ def natural_dt(scene) -> float:
     return min(tc.cfl * h / u_ref, tc.diffusion_number * h * h / scene.fluid.nu)
 
 
-def _params(scene, dtype, body_force):
+def _params(scene, dtype, body_force, dt):
     d = scene.domain.ndim if scene.domain is not None else scene.particles.position.shape[-1]
     fluid = dem = rho_p = grav = None
     if scene.fluid is not None:
@@ -174,7 +177,7 @@ def _params(scene, dtype, body_force):
     if c is not None:
         dem = DEMParams(
             e_max=c.e_max,
-            t_c=c.t_c,
+            t_c=c.effective_t_c(dt),
             mu_c=c.mu_c,
             kt_ratio=c.kt_ratio,
             mu=0.0 if scene.fluid is None else None,
@@ -231,7 +234,8 @@ def make_simulation(
     contact = scene.contact
     n_sub = 1
     if contact is not None and kind != "fluid":
-        n_sub = substep_count(dt, float(contact.t_c), contact.steps_per_tc)
+        t_c = float(contact.effective_t_c(dt))
+        n_sub = substep_count(dt, t_c, contact.steps_per_tc)
     elif scene.time.substeps > 1:
         n_sub = scene.time.substeps
     grid = space = None
@@ -253,7 +257,7 @@ def make_simulation(
                 "which no hydrostatic pressure can balance; list the effect 'body_force' "
                 "(the fluid is then driven by that part of gravity)"
             )
-    params = _params(scene, dtype, body if body is not None else np.zeros(1))
+    params = _params(scene, dtype, body if body is not None else np.zeros(1), dt)
     effects = tuple(sorted(fx.names))
     common = dict(
         effects=effects,

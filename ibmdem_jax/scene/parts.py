@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 
 import equinox as eqx
+import jax.numpy as jnp
 import numpy as np
 
 from ..core.validate import check_choice, check_range, check_shape, check_unit_vector, is_concrete
@@ -242,6 +243,12 @@ class Contact(eqx.Module):
         lub_separation: eq. (6) factor while a gap opens, [0, 1] (1: the paper).
         steps_per_tc: DEM substeps per contact time (static; recompiles).
         coefficients: ``'paper'`` or ``'exact'`` spring-dashpot coefficients (static).
+        collision_steps: None (the contact lasts ``t_c``), or an integer
+            ``N_c >= 1``: the stretched collision of Kempe & Froehlich 2012
+            (J. Fluid Mech. 709) and Costa et al. 2015 (Phys. Rev. E 92,
+            053012), the contact lasting ``t_c_eff = max(t_c, N_c dt)`` over
+            ``N_c`` fluid steps ``dt`` with the restitution ``e_max`` kept
+            (:meth:`effective_t_c`; static).
     """
 
     e_max: float = 0.97
@@ -253,6 +260,7 @@ class Contact(eqx.Module):
     lub_separation: float = 1.0
     steps_per_tc: int = eqx.field(static=True, default=20)
     coefficients: str = eqx.field(static=True, default="paper")
+    collision_steps: int | None = eqx.field(static=True, default=None)
 
     def __check_init__(self):
         check_range("contact.e_max", self.e_max, 0.0, 1.0, lo_open=True)
@@ -267,8 +275,29 @@ class Contact(eqx.Module):
                 f"contact.steps_per_tc = {self.steps_per_tc!r}; allowed integers in [1, inf)"
             )
         check_choice("contact.coefficients", self.coefficients, ("paper", "exact"))
+        n_c = self.collision_steps
+        if n_c is not None and (
+            isinstance(n_c, bool) or not isinstance(n_c, (int, np.integer)) or n_c < 1
+        ):
+            raise ValueError(
+                f"contact.collision_steps = {n_c!r}; allowed None or integers in [1, inf)"
+            )
         if is_concrete(self.e_max) and is_concrete(self.t_c):
             self._check_substeps()
+
+    def effective_t_c(self, dt: float):
+        """Contact time [s] the DEM resolves with outer (fluid) step ``dt`` [s]:
+        ``t_c``, or ``max(t_c, N_c dt)`` for the stretched collision. The
+        spring-dashpot coefficients follow from it and ``e_max`` (``dem.contact``):
+        ``k_n = m_eff (pi^2 + ln^2 e_max) / t_c_eff^2``, ``gamma_n = -2 m_eff
+        ln(e_max) / t_c_eff``, so a dry contact restitutes ``e_max`` whatever
+        its length (Costa et al. 2015, eq. (9)-(10))."""
+        if self.collision_steps is None:
+            return self.t_c
+        stretched = float(self.collision_steps) * float(dt)
+        if is_concrete(self.t_c):
+            return max(float(self.t_c), stretched)
+        return jnp.maximum(self.t_c, stretched)
 
     def _check_substeps(self):
         """The DEM substep ``t_c / steps_per_tc`` resolves the spring:

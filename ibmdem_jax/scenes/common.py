@@ -8,7 +8,10 @@ from ..scene import Contact, Numerics
 
 def contact_part(p: dict) -> Contact:
     """:class:`~ibmdem_jax.scene.Contact` from ``e_max``, ``t_c``, ``mu_c``, ``eta``,
-    ``lub_cutoff``, ``lub_separation`` and ``steps_per_tc``."""
+    ``lub_cutoff``, ``lub_separation``, ``steps_per_tc`` and (when given)
+    ``collision`` / ``collision_steps``: ``'stretched'`` spreads the contact
+    over ``collision_steps`` fluid steps (``Contact.collision_steps``)."""
+    stretched = p.get("collision", "added_mass") == "stretched"
     return Contact(
         e_max=p["e_max"],
         t_c=p["t_c"],
@@ -17,6 +20,7 @@ def contact_part(p: dict) -> Contact:
         lub_cutoff_ratio=p["lub_cutoff"],
         lub_separation=p["lub_separation"],
         steps_per_tc=p["steps_per_tc"],
+        collision_steps=p["collision_steps"] if stretched else None,
     )
 
 

@@ -15,7 +15,9 @@ Metrics. Two readings of the same rebound, each named for what it measures:
   each side of the contact frame, differentiated where they cross):
   ``impact_velocity`` and ``rebound_velocity`` [m/s], ``restitution`` (their
   ratio: the experiments' e), ``t_contact`` [s] (the contact instant) and
-  ``apex_gap`` [m] (the first rebound's largest gap);
+  ``apex_gap`` [m] (the first rebound's largest gap) and
+  ``second_impact_time`` [s] (from ``t_contact`` to the second impact; None
+  without a rebound);
 - at the contact scale, from the velocity extrema over each step's DEM
   substeps: ``contact_impact_velocity`` (the paper's v_T, the largest free
   approach speed before contact), ``contact_rebound_velocity`` and
@@ -128,6 +130,7 @@ def rebound_metrics(series: dict, p: dict, n_pre: int = 0, label: str = "rebound
     reached = bool(reversed_ or gap[start:].min() < 0.02 * R)
     out["reached_wall"] = reached
     keys = ("impact_velocity", "rebound_velocity", "restitution", "t_contact", "apex_gap")
+    keys += ("second_impact_time",)
     if not reached:
         print(
             f"{label}: the sphere did not reach the wall by t_end = {p['t_end']:g} s "
@@ -143,6 +146,7 @@ def rebound_metrics(series: dict, p: dict, n_pre: int = 0, label: str = "rebound
         v = out["impact_velocity"] or out["contact_impact_velocity"]
         if not out["rebounded"]:
             out.update(rebound_velocity=0.0, restitution=0.0, apex_gap=0.0)
+            out["second_impact_time"] = None
             # a sphere that creeps onto the wall arrives at ~0: its St is the approach's
             v = out["contact_impact_velocity"]
     out["stokes"] = (p["rho_p"] + 0.5 * p["rho_f"]) * v * D / (9 * mu)
