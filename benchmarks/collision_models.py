@@ -26,8 +26,12 @@ parameters e_max = 0.97, t_c = 1e-4 s, eta/R = 4e-4, as the input):
    wall time, dt and DEM substeps;
 3. ``sweep``: the restitution over St = 10..1000 (viscosity varied, the
    St 152 sphere; one vmapped batch per model, D/dx = 12) against the trend
-   e_max exp(-35/St) (Legendre et al. 2006);
-4. ``3d``: St 27 and St 152 on the 3D tier at D/dx = 12, both models.
+   e_max exp(-35/St) (Legendre et al. 2006), for the added mass, the tuned
+   stretched model and N_c = 10, C_M = 1/2;
+4. ``3d``: St 27 and St 152 on the 3D tier at D/dx = 12, both models;
+5. ``timing``: the cost of one coupled step (St 152, axisymmetric D/dx = 20
+   and 3D D/dx = 12), both models timed in turns (``time_interleaved``), so
+   that the machine's load hits both alike: the speed-up of fewer substeps.
 
 Results: ``benchmarks/results/collision_models.json``.
 """
@@ -155,16 +159,48 @@ def sweep(model: dict, res: int) -> dict:
     }
 
 
+def step_timing(models: dict, geometry: str, res: int, repeats: int = 20) -> dict:
+    """Median time [s] of one free coupled step per model (module doc, part 5)."""
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    from benchmarks.accuracy_cases import rebound_params
+    from benchmarks.common import time_interleaved
+    from ibmdem_jax.coupling.assemble import make_simulation
+    from ibmdem_jax.scenes import registry
+
+    spec = registry.get("rebound")
+    width = 8.0 if geometry == "axisymmetric" else 4.0
+    fns, info = {}, {}
+    for name, model in models.items():
+        p = spec.resolve(**rebound_params(152, res, geometry, width, **model))
+        sim = make_simulation(spec.build(p))
+        fns[name] = (lambda s, sim=sim: sim.step(s, sim.params), sim.state)
+        info[name] = {"substeps": sim.n_sub, "dt": sim.dt}
+    times = time_interleaved(fns, repeats)
+    out = {"geometry": geometry, "resolution": res}
+    for name in models:
+        out[name] = dict(info[name], median_s=times[name]["median_s"], min_s=times[name]["min_s"])
+    names = list(models)
+    out["speedup"] = out[names[0]]["median_s"] / out[names[1]]["median_s"]
+    print(f"step timing {geometry} D/dx {res}: {out}", flush=True)
+    return out
+
+
 def main(argv=None) -> dict:
     desc = __doc__.splitlines()[0]
     ap = argparse.ArgumentParser(prog="run.py collision_models", description=desc)
     ap.add_argument("--quick", action="store_true", help="the two models on the two cases only")
     ap.add_argument("--json", default=str(RESULTS / "collision_models.json"))
-    ap.add_argument("--parts", default="tune,gondret,sweep,3d")
+    ap.add_argument("--parts", default="tune,gondret,sweep,3d,timing")
+    ap.add_argument("--stretched", default=None, help="N_c,C_M (instead of tuning)")
     args = ap.parse_args(argv)
     parts = set(args.parts.split(","))
     out: dict = {"machine": machine(), "started": time.strftime("%Y-%m-%d %H:%M:%S")}
-    chosen = stretched(10, 0.0)
+    chosen = stretched(10, 0.5)
+    if args.stretched:
+        n_c, c_m = args.stretched.split(",")
+        chosen = stretched(int(n_c), float(c_m))
     if "tune" in parts and not args.quick:
         grid = [stretched(n, c) for n in STEPS for c in C_M]
         rows = [gondret_run(st, m) for m in grid for st in (27, 152)]
@@ -174,10 +210,17 @@ def main(argv=None) -> dict:
     out["stretched_model"] = chosen
     if "gondret" in parts:
         out["gondret"] = [gondret_run(st, m) for m in (ADDED_MASS, chosen) for st in (27, 152)]
+    literature = stretched(10, 0.5)  # N_c = 10 (Kempe & Froehlich 2012) with C_M = 1/2
     if "sweep" in parts and not args.quick:
-        out["sweep"] = [sweep(m, 12) for m in (ADDED_MASS, chosen)]
+        models = (ADDED_MASS, chosen) + (() if chosen == literature else (literature,))
+        out["sweep"] = [sweep(m, 12) for m in models]
     if "3d" in parts and not args.quick:
         out["3d"] = [gondret_run(st, m, "3d", 12) for m in (ADDED_MASS, chosen) for st in (27, 152)]
+    if "timing" in parts:
+        models = {"added_mass": ADDED_MASS, "stretched": chosen}
+        out["timing"] = [step_timing(models, "axisymmetric", 20)]
+        if not args.quick:
+            out["timing"].append(step_timing(models, "3d", 12))
     write_json(out, args.json)
     return out
 

@@ -59,6 +59,10 @@ inertia ``(rho_p + C_M rho) V`` and the held force gets
 that the resolved fluid produces one step later; statics and steady motion
 are unchanged. C_M = 1/2 is the isolated sphere's value (the one in the
 paper's Stokes number).
+The alternative, a contact stretched over N_c fluid steps (Kempe &
+Froehlich 2012; ``scene.Contact.collision_steps``), lets the resolved fluid
+follow the collision; the step itself is unchanged (the DEM gets
+``t_c_eff`` and fewer substeps from the assembly).
 
 Lubrication vs resolved hydrodynamics (double counting). As in the paper,
 eq. (6) is *added* to the resolved IBM force for gaps below the cut-off

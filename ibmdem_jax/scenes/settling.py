@@ -31,6 +31,14 @@ approach; the film cavitates on separation). The paper's literal model is
 kick of eq. (3) and the film's suction on separation (module docs of
 ``coupling.step`` and ``dem.particles``).
 
+``collision = 'stretched'`` spreads each contact over ``collision_steps``
+fluid steps (t_c_eff = max(t_c, N_c dt), e_max kept; Kempe & Froehlich 2012,
+Costa et al. 2015; ``scene.Contact.collision_steps``) instead of resolving
+t_c inside one step. ``added_mass`` applies to both. Compared on the Gondret
+cases (docs/validation.md, "Collision models") it is not better than the
+default ``collision = 'added_mass'`` on both held-out cases, so it is not
+the default.
+
 Supported density ratios: ``rho_p / rho_f > 2`` (the inertia models'
 range, ``coupling.models``); lower ratios are refused at build time.
 

@@ -102,9 +102,11 @@ def test_gondret_first_apex_within_25_percent(st):
     (the 3D run at D/dx = 20 is out of reach of this CPU; tier agreement is
     tested below), 8 D cylinder, with the scenes' validated coupling (measured
     internal-fluid inertia, C_M = 1/2 carried through contact, eq. (6) on the
-    approach only; scenes/settling.py). Measured apex error: St 27 -2.5 %,
+    approach only; scenes/settling.py). Measured apex error: St 27 -2.2 %,
     St 152 -12.8 %; the paper's literal model gives -92 % / -70 %
-    (benchmarks/accuracy.py). The tolerance is 25 % of the apex."""
+    (benchmarks/accuracy.py). The tolerance is 25 % of the apex; the tighter
+    measured bounds of the apex and of the second impact time follow
+    (:data:`DEFAULT_BOUNDS`)."""
     r = _case(st=st, geometry="axisymmetric", resolution=20, extra={"box_width": 8.0})
     assert r["metrics"]["rebounded"]
     assert abs(r["error"]) < 0.25
@@ -115,3 +117,40 @@ def test_gondret_first_apex_within_25_percent(st):
 
     measured = measured_rebound(st)["rebound_velocity"]
     assert abs(r["metrics"]["rebound_velocity"] / measured - 1) < 0.25
+    _assert_within_measured_bounds(st, r, DEFAULT_BOUNDS)
+
+
+#: |relative error| bounds (first apex, second impact time) of the scenes'
+#: default coupling (added mass C_M = 1/2, contact t_c) against Gondret et al.
+#: 2002 at D/dx = 20, axisymmetric, 8 D cylinder. The 5 % acceptance holds for
+#: the St 27 apex (measured -2.2 %) and the St 152 second impact (-1.3 %); it
+#: does not for the St 27 second impact (measured +5.6 %: the sphere's last
+#: 0.7 mm of approach, ~2 cells, is slower than measured, both collision
+#: models alike) nor the St 152 apex (-12.8 %), bounded just above the
+#: measured values (benchmarks/results/collision_models.json).
+DEFAULT_BOUNDS = {27: (0.05, 0.07), 152: (0.15, 0.05)}
+
+
+def _assert_within_measured_bounds(st, r, bounds):
+    from ibmdem_jax.data import measured_rebound
+
+    apex_bound, impact_bound = bounds[st]
+    assert abs(r["error"]) < apex_bound
+    t2 = r["metrics"]["second_impact_time"]
+    assert t2 is not None
+    assert abs(t2 / measured_rebound(st)["second_impact_time"] - 1) < impact_bound
+
+
+@pytest.mark.slow
+def test_stretched_collision_st152():
+    """The stretched collision (Kempe & Froehlich 2012; Costa et al. 2015)
+    with N_c = 5 and C_M = 1/2 (tuned on the St 27 trajectory, this St 152
+    case held out; docs/validation.md): the contact lasts 5 fluid steps, so
+    the DEM takes 4 substeps per step instead of 16, and the first apex is
+    -11.4 % (added mass: -12.8 %), the second impact -0.07 % (-1.3 %) off
+    Gondret et al. 2002 (D/dx = 20, axisymmetric). Bounds: the apex 13 %, the
+    second impact 5 % (the acceptance)."""
+    model = {"collision": "stretched", "collision_steps": 5, "added_mass": 0.5}
+    r = _case(st=152, geometry="axisymmetric", resolution=20, extra={"box_width": 8.0, **model})
+    assert r["metrics"]["substeps"] == 4 and r["metrics"]["rebounded"]
+    _assert_within_measured_bounds(152, r, {152: (0.13, 0.05)})
