@@ -243,12 +243,10 @@ class Contact(eqx.Module):
         lub_separation: eq. (6) factor while a gap opens, [0, 1] (1: the paper).
         steps_per_tc: DEM substeps per contact time (static; recompiles).
         coefficients: ``'paper'`` or ``'exact'`` spring-dashpot coefficients (static).
-        collision_steps: None (the contact lasts ``t_c``), or an integer
-            ``N_c >= 1``: the stretched collision of Kempe & Froehlich 2012
-            (J. Fluid Mech. 709) and Costa et al. 2015 (Phys. Rev. E 92,
-            053012), the contact lasting ``t_c_eff = max(t_c, N_c dt)`` over
-            ``N_c`` fluid steps ``dt`` with the restitution ``e_max`` kept
-            (:meth:`effective_t_c`; static).
+        collision_steps: None (the contact lasts ``t_c``) or an integer N_c >= 1:
+            the contact stretched over N_c fluid steps (Kempe & Froehlich 2012,
+            J. Fluid Mech. 709; Costa et al. 2015, Phys. Rev. E 92, 053012),
+            :meth:`effective_t_c` (static).
     """
 
     e_max: float = 0.97
@@ -286,12 +284,10 @@ class Contact(eqx.Module):
             self._check_substeps()
 
     def effective_t_c(self, dt: float):
-        """Contact time [s] the DEM resolves with outer (fluid) step ``dt`` [s]:
-        ``t_c``, or ``max(t_c, N_c dt)`` for the stretched collision. The
-        spring-dashpot coefficients follow from it and ``e_max`` (``dem.contact``):
-        ``k_n = m_eff (pi^2 + ln^2 e_max) / t_c_eff^2``, ``gamma_n = -2 m_eff
-        ln(e_max) / t_c_eff``, so a dry contact restitutes ``e_max`` whatever
-        its length (Costa et al. 2015, eq. (9)-(10))."""
+        """Contact time [s] the DEM resolves with outer step ``dt`` [s]: ``t_c``,
+        or ``max(t_c, N_c dt)`` stretched. The coefficients ``k_n = m_eff (pi^2 +
+        ln^2 e_max) / t_c_eff^2``, ``gamma_n = -2 m_eff ln(e_max) / t_c_eff``
+        (``dem.contact``) keep the dry restitution ``e_max`` at any length."""
         if self.collision_steps is None:
             return self.t_c
         stretched = float(self.collision_steps) * float(dt)
