@@ -33,6 +33,7 @@ import time
 
 import numpy as np
 
+from ibmdem_jax.correlations import duct_factor, tube_factor
 from ibmdem_jax.data import GONDRET_CASES, load_gondret, measured_rebound
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -112,13 +113,6 @@ def settling_params(resolution: int, geometry="3d", **extra) -> dict:
     return p
 
 
-def tube_factor(q: float) -> float:
-    """Haberman-Sayre / Bohlin wall factor, sphere radius a on the axis of a
-    tube of radius R_t, q = a / R_t (Stokes flow)."""
-    den = 1 - 2.10444 * q + 2.08877 * q**3 - 0.94813 * q**5 - 1.372 * q**6
-    return 1.0 / (den + 3.87 * q**8 - 4.19 * q**10)
-
-
 def settling_reference(geometry: str, r_out: float | None = None) -> float:
     """Stokes terminal velocity times 1/K (module doc) [m/s]."""
     s = SETTLING
@@ -126,7 +120,7 @@ def settling_reference(geometry: str, r_out: float | None = None) -> float:
     if geometry == "axisymmetric":
         k = tube_factor(a / r_out)
     else:
-        k = tube_factor(a / (2.10444 / 1.903 * s["side"] / 2))
+        k = duct_factor(a, s["side"] / 2)
     return (s["rho_p"] - s["rho_f"]) * 9.81 * s["D"] ** 2 / (18 * s["mu"] * k)
 
 

@@ -51,7 +51,13 @@ def _stack(trees):
     return jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *trees)
 
 
-def simulate_batch(scene_name: str, param_sets: list[dict], progress: bool = True, devices=None):
+def simulate_batch(
+    scene_name: str,
+    param_sets: list[dict],
+    progress: bool = True,
+    devices=None,
+    observe=None,
+):
     """Run ``len(param_sets)`` members of ``scene_name`` at once.
 
     Args:
@@ -61,6 +67,8 @@ def simulate_batch(scene_name: str, param_sets: list[dict], progress: bool = Tru
         progress: tqdm progress bar.
         devices: the devices the batch is split across (default: all,
             ``jax.devices()``), see :mod:`ibmdem_jax.core.sharding`.
+        observe: ``observe(sim) -> (state -> dict)``, the per-member series
+            (default: the spec's ``observe``; the scene's metrics need its keys).
 
     Returns:
         ``(series, metrics, info)``: per-member series dicts and metric dicts
@@ -106,7 +114,7 @@ def simulate_batch(scene_name: str, param_sets: list[dict], progress: bool = Tru
     # member), which the jitted chunks close over, are padded and replicated
     state, layout = shard_batch(_stack([s.state for s in sims]), mesh=mesh, size=n)
     params, _ = shard_batch(_stack([s.params for s in sims]), mesh=mesh, size=n, replicate=True)
-    vobserve = jax.vmap(spec.observe)
+    vobserve = jax.vmap(spec.observe if observe is None else observe(sim))
     walls = scenes[0].walls if all(_same_walls(s, scenes[0]) for s in scenes) else ()
     failures: list = []
     state, joined = run_simulation(

@@ -80,6 +80,7 @@ PARAMS = (
         choices=("implicit", "explicit"),
     ),
     Param("added_mass", 0.5, "-", "C_M carried through collisions (explicit)", float, 0.0, 1.0),
+    Param("advection", "central", "-", "advection scheme", str, choices=("central", "van_leer")),
     Param(
         "geometry",
         "3d",
@@ -102,6 +103,7 @@ STATIC_KEYS = (
     "t_end",
     "lubrication",
     "geometry",
+    "advection",
     "dtype",
     "solver",
     "forcing",

@@ -22,33 +22,16 @@ import math
 
 import pytest
 
+from ibmdem_jax.correlations import confined_schiller_naumann_velocity, duct_factor
 from ibmdem_jax.scenes import registry
 
 D, RHO_P, RHO_F, MU, G = 2e-3, 4000.0, 1000.0, 0.2, 9.81
 L = 5 * D
 
 
-def duct_factor(a: float, half_side: float) -> float:
-    q = a / (2.10444 / 1.903 * half_side)
-    return 1.0 / (
-        1
-        - 2.10444 * q
-        + 2.08877 * q**3
-        - 0.94813 * q**5
-        - 1.372 * q**6
-        + 3.87 * q**8
-        - 4.19 * q**10
-    )
-
-
 def predicted_velocity() -> float:
     """Solve (rho_p - rho_f) V g = 3 pi mu D U (1 + 0.15 Re^0.687) K_duct."""
-    k = duct_factor(D / 2, L / 2)
-    u = 1e-3
-    for _ in range(100):
-        re = RHO_F * u * D / MU
-        u = (RHO_P - RHO_F) * G * D * D / (18 * MU * (1 + 0.15 * re**0.687) * k)
-    return u
+    return confined_schiller_naumann_velocity(D, RHO_P, RHO_F, MU, duct_factor(D / 2, L / 2))
 
 
 def test_duct_factor_limits():

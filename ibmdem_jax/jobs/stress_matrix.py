@@ -1,0 +1,79 @@
+"""The stress matrix job: run the hard cases of :mod:`ibmdem_jax.stability`
+and print (and optionally write) the table and the raw records.
+
+``python -m ibmdem_jax.jobs.stress_matrix [--only NAME ...] [--json FILE]
+[--markdown FILE]``: runs every case (or those named), in float64, each to
+its end; prints the markdown table ``case | figure measured | pass``; with
+``--json`` writes the records (figure, expectation, checks, details, step
+counts, wall times); an existing file's records of the cases not rerun are
+kept.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import sys
+import time
+
+
+def table(records: list[dict]) -> str:
+    """The markdown table of ``records``."""
+    lines = ["| case | figure measured | pass |", "|---|---|---|"]
+    for r in records:
+        f = r["figure"]
+        unit = "" if f["unit"] in ("-", "") else f" {f['unit']}"
+        failed = [k for k, v in r["checks"].items() if v is False]
+        mark = "yes" if r["passed"] else "**no** (" + ", ".join(failed) + ")"
+        lines.append(f"| {r['case']} | {f['name']} = {f['value']:.4g}{unit} | {mark} |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m ibmdem_jax.jobs.stress_matrix")
+    ap.add_argument("--only", nargs="*", default=None, help="case names (default: all)")
+    ap.add_argument("--json", default=None, help="write the records here")
+    ap.add_argument("--markdown", default=None, help="write the table here")
+    args = ap.parse_args(argv)
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    from ..stability import CASES
+
+    names = list(CASES) if not args.only else args.only
+    unknown = [n for n in names if n not in CASES]
+    if unknown:
+        raise SystemExit(f"unknown case(s) {unknown}; choose from {list(CASES)}")
+    records = {}
+    if args.json and pathlib.Path(args.json).exists():
+        old = json.loads(pathlib.Path(args.json).read_text())
+        records = {r["name"]: r for r in old.get("records", [])}
+    t0 = time.perf_counter()
+    for name in names:
+        t = time.perf_counter()
+        rec = CASES[name]()
+        rec = dict(rec, name=name, total_wall_s=time.perf_counter() - t)
+        records[name] = rec
+        print(
+            f"{name}: {rec['figure']['name']} = {rec['figure']['value']:.4g} "
+            f"pass={rec['passed']} ({rec['total_wall_s']:.0f} s)",
+            flush=True,
+        )
+    ordered = [records[n] for n in CASES if n in records]
+    text = table(ordered)
+    print(text)
+    if args.json:
+        out = {
+            "command": "python -m ibmdem_jax.jobs.stress_matrix " + " ".join(argv or sys.argv[1:]),
+            "wall_s": time.perf_counter() - t0,
+            "records": ordered,
+        }
+        pathlib.Path(args.json).write_text(json.dumps(out, indent=1) + "\n")
+    if args.markdown:
+        pathlib.Path(args.markdown).write_text(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

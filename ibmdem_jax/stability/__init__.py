@@ -1,0 +1,41 @@
+"""The stress matrix: hard cases that must stay numerically stable.
+
+Each case runs a registered scene to its end and returns a record
+(:func:`.checks.record`): the measured figure, the physical expectation and
+the generic checks (finite, energy bounded, in the domain, overlap < 5 % R)
+plus the expectation's. :data:`CASES` maps a case name to a zero-argument
+function; ``python -m ibmdem_jax.jobs.stress_matrix`` runs them.
+"""
+
+from __future__ import annotations
+
+import functools
+
+from . import grid_cases, packing, sphere_cases
+
+#: Density ratios rho_p / rho_f of the settling and rebound rows.
+DENSITY_RATIOS = (2.6, 8.0, 100.0)
+
+
+def _cases() -> dict:
+    c = {
+        "stokes_sweep": sphere_cases.stokes_sweep,
+        "settling_re100": functools.partial(sphere_cases.settling_re, 100.0),
+        "settling_re300": functools.partial(sphere_cases.settling_re, 300.0),
+        "settling_re1000": functools.partial(sphere_cases.settling_re, 1000.0),
+        "roughness_1e-6": sphere_cases.roughness,
+        "stiff_contact": grid_cases.stiff_contact,
+        "dense_packing": packing.dense_packing,
+        "periodic_corner": grid_cases.periodic_corner,
+        "contact_start": sphere_cases.contact_start,
+        "centre_on_face": grid_cases.centre_on_face,
+        "precision_st152": sphere_cases.precision,
+    }
+    for r in DENSITY_RATIOS:
+        c[f"density_settling_{r:g}"] = functools.partial(sphere_cases.density_settling, r)
+        c[f"density_rebound_{r:g}"] = functools.partial(sphere_cases.density_rebound, r)
+    return c
+
+
+#: Case name -> zero-argument function returning its record.
+CASES = _cases()

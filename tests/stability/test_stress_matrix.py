@@ -1,0 +1,80 @@
+"""The stress matrix (ibmdem_jax.stability): every hard case runs to its end
+and passes its generic checks and its physical expectation.
+
+Generic checks (ibmdem_jax/stability/checks.py): every value finite; the
+mechanical energy (particles counted with rho_p - rho_f, the fluid's kinetic
+energy on the grid) never above its initial value plus the work of the
+buoyant weight, within 5 % of that scale (the smoothed interface); no centre
+outside the wall-bounded box; the peak overlap over the run, bounded between
+records from the substep speed extrema, below 5 % of R. A check that does not
+apply to a case (no contact, prescribed motion) is None and not asserted.
+
+Each case's expectation and the numbers measured when the bounds were set
+are in its docstring below and in benchmarks/results/stress_matrix.json
+(python -m ibmdem_jax.jobs.stress_matrix --json ...). A case that fails
+honestly is kept as a strict xfail with its measured numbers.
+"""
+
+import pytest
+
+from ibmdem_jax.jobs.stress_matrix import table
+from ibmdem_jax.stability import CASES
+from ibmdem_jax.stability.checks import record
+
+SLOW = pytest.mark.slow
+
+
+def _xfail(reason):
+    return pytest.mark.xfail(strict=True, reason=reason)
+
+
+#: case -> marks. Measured values (float64, this machine) in the comments.
+MARKS = {
+    # St 1.5..1556: contact e/e_max 0.985 at St 1556 (trajectory 0.77); St 8.9: e_traj 0.032
+    "stokes_sweep": [SLOW],
+    # Re 94 (target 100): v_t / v_SN,K = 0.977 at D/dx 10, central (axisymmetric)
+    "settling_re100": [SLOW],
+    "settling_re300": [SLOW],
+    # Re 867 (target 1000): v_t / v_SN,K = 0.896 at D/dx 10: 10.4 % low
+    "settling_re1000": [
+        SLOW,
+        _xfail("Re 1000 at D/dx 10: v_t = 0.896 v_SN,confined (Re 867), 10.4 % low"),
+    ],
+    "roughness_1e-6": [SLOW],
+    # e/e_max = 1.00004, overlap 3.1e-4 R
+    "stiff_contact": [],
+    "dense_packing": [SLOW],
+    # step jump 2e-4 of the drag, K / Hasimoto 0.998
+    "periodic_corner": [SLOW],
+    "contact_start": [SLOW],
+    "centre_on_face": [SLOW],
+    "precision_st152": [SLOW],
+}
+
+
+def _params():
+    out = []
+    for name in CASES:
+        marks = MARKS.get(name, [SLOW])
+        out.append(pytest.param(name, marks=marks, id=name))
+    return out
+
+
+@pytest.mark.parametrize("name", _params())
+def test_stress_case(name):
+    rec = CASES[name]()
+    applied = {k: v for k, v in rec["checks"].items() if v is not None}
+    assert set(applied) >= {"finite", "expectation"}
+    failed = [k for k, v in applied.items() if not v]
+    assert not failed, f"{name}: {failed} failed; {rec['figure']}; {rec['details']}"
+
+
+def test_record_and_table():
+    """A record's ``passed`` is the conjunction of the checks that apply (None:
+    not applicable); the table marks a failed row with the failing checks."""
+    ok = record("a", "x", 1.0, "m", "e", {"finite": True, "in_domain": None})
+    bad = record("b", "y", 2.0, "-", "e", {"finite": True, "expectation": False})
+    assert ok["passed"] and not bad["passed"]
+    text = table([ok, bad])
+    assert "| a | x = 1 m | yes |" in text
+    assert "| b | y = 2 | **no** (expectation) |" in text
