@@ -23,6 +23,9 @@ def _cases() -> dict:
         "settling_re100": functools.partial(sphere_cases.settling_re, 100.0),
         "settling_re300": functools.partial(sphere_cases.settling_re, 300.0),
         "settling_re1000": functools.partial(sphere_cases.settling_re, 1000.0),
+        "settling_re300_3d_van_leer": functools.partial(
+            sphere_cases.settling_re, 300.0, 8, "van_leer", "3d"
+        ),
         "roughness_1e-6": sphere_cases.roughness,
         "stiff_contact": grid_cases.stiff_contact,
         "dense_packing": packing.dense_packing,

@@ -1,5 +1,5 @@
 """Stress case: a dense packing of 250 polydisperse grains settling in a
-viscous fluid (scene ``inclined-plane`` at zero slope: Izard et al. 2013,
+viscous fluid (scene ``inclined-plane`` at a slope of 1e-6 degree: Izard et al. 2013,
 sec. 4 grains, D = 5 mm +- 20 %, rho_p = 8000 kg/m^3, over a fixed layer).
 
 The bed is the scene's seeded dry deposition, made frictionless (mu_c = 0)
@@ -58,7 +58,7 @@ def dense_packing(
     p = spec.resolve(
         n_grains=n_grains,
         resolution=resolution,
-        slope=0.0,
+        slope=1e-6,  # the scene needs a film speed > 0; g_x = 1.7e-7 m/s^2
         height=12.0,
         mu=mu,
         mu_c=0.0,

@@ -45,29 +45,40 @@ def settling_mu(re: float, D: float, rho_p: float, rho_f: float) -> float:
     return math.sqrt(lo * hi)
 
 
-def settling_re(re: float, resolution: int = 10, advection: str = "central") -> dict:
+def settling_re(
+    re: float, resolution: int = 10, advection: str = "central", geometry: str = "axisymmetric"
+) -> dict:
     """A sphere (D = 2 mm, rho_p/rho_f = 4) at the viscosity of terminal
-    Reynolds number ``re``, on the axis of a cylinder of radius 20 D: moved
-    at 0.9 x the reference speed over 3 D (its wake forms), then free over
-    10 D; the terminal velocity (mean over the last quarter of the free
-    records) against Schiller-Naumann divided by the Stokes wall factor K."""
+    Reynolds number ``re``: moved at 0.9 x the reference speed over 3 D (its
+    wake forms), then free over 10 D (3D: 7 D); the terminal velocity (mean
+    over the last quarter of the free records) against Schiller-Naumann
+    divided by a wall factor K.
+
+    ``axisymmetric`` (central advection, the tier's only scheme): on the axis
+    of a no-slip cylinder of radius 20 D, K = 1.056 (Stokes; at higher Re the
+    walls, far outside the Oseen length D/Re, matter less, so K bounds the
+    reference's confinement error). ``3d``: a box 6 D x 6 D periodic
+    laterally (a square array of spheres: blockage pi/144 = 2.2 % of the
+    cross-section), 16 D tall, K = 1 (unbounded)."""
     D, rho_p, rho_f = 2e-3, 4000.0, 1000.0
     mu = settling_mu(re, D, rho_p, rho_f)
-    K = tube_factor(0.5 / SETTLING_CYLINDER)
+    axi = geometry == "axisymmetric"
+    K = tube_factor(0.5 / SETTLING_CYLINDER) if axi else 1.0
     u_ref = confined_schiller_naumann_velocity(D, rho_p, rho_f, mu, K)
     u_sn = schiller_naumann_velocity(D, rho_p, rho_f, mu)
-    height = 20 * D
-    t_free = 10 * D / u_ref
+    height = (20 if axi else 16) * D
+    t_free = (10 if axi else 7) * D / u_ref
+    box = _cylinder_box(SETTLING_CYLINDER * D, height) if axi else (6 * D, 6 * D, height)
     p, scene, sim, series, wall = run_sphere(
         "settling",
         diameter=D,
         rho_p=rho_p,
         rho_f=rho_f,
         mu=mu,
-        box=_cylinder_box(SETTLING_CYLINDER * D, height),
-        lateral="wall",
+        box=box,
+        lateral="wall" if axi else "periodic",
         top="wall",
-        geometry="axisymmetric",
+        geometry=geometry,
         advection=advection,
         release_height=height - 2 * D,
         release_velocity=0.9 * u_ref,
@@ -98,7 +109,7 @@ def settling_re(re: float, resolution: int = 10, advection: str = "central") -> 
         advection=advection,
     )
     return checks.record(
-        f"settling Re {re:g} ({advection}, D/dx {resolution})",
+        f"settling Re {re:g} ({geometry}, {advection}, D/dx {resolution})",
         "v_t / v_SN,confined",
         ratio,
         "-",
@@ -184,7 +195,7 @@ def stokes_sweep(mus=(1.0, 0.1, 0.01, 1e-3), resolution: int = 12) -> dict:
         "e_contact / e_max at top St",
         ec[top] / e_max,
         "-",
-        "no rebound below St 10 (e < 0.05); e rises with St to > 0.9 e_max; no blow-up when viscous",
+        "no rebound below St 10 (e < 0.05); e rises with St to > 0.9 e_max; stable when viscous",
         gen,
         det,
         info["n_steps"],

@@ -42,7 +42,7 @@ MARKS = {
     ],
     "roughness_1e-6": [SLOW],
     # e/e_max = 1.00004, overlap 3.1e-4 R
-    "stiff_contact": [],
+    "stiff_contact": [SLOW],
     "dense_packing": [SLOW],
     # step jump 2e-4 of the drag, K / Hasimoto 0.998
     "periodic_corner": [SLOW],
