@@ -11,10 +11,7 @@ from __future__ import annotations
 
 import functools
 
-from . import grid_cases, packing, sphere_cases
-
-#: Density ratios rho_p / rho_f of the settling and rebound rows.
-DENSITY_RATIOS = (2.6, 8.0, 100.0)
+from . import density, grid_cases, packing, sphere_cases
 
 
 def _cases() -> dict:
@@ -29,16 +26,20 @@ def _cases() -> dict:
         "roughness_1e-6": sphere_cases.roughness,
         "stiff_contact": grid_cases.stiff_contact,
         "dense_packing": packing.dense_packing,
+        "dense_packing_long": functools.partial(packing.dense_packing, t_end=0.6),
         "periodic_corner": grid_cases.periodic_corner,
         "contact_start": sphere_cases.contact_start,
         "centre_on_face": grid_cases.centre_on_face,
         "precision_st152": sphere_cases.precision,
     }
-    for r in DENSITY_RATIOS:
-        c[f"density_settling_{r:g}"] = functools.partial(sphere_cases.density_settling, r)
-        c[f"density_rebound_{r:g}"] = functools.partial(sphere_cases.density_rebound, r)
+    for r in density.RATIOS:  # one batched run per set, cached: a record per ratio
+        c[f"density_settling_{r:g}"] = functools.partial(lambda r: density.settling()[r], r)
+        c[f"density_rebound_{r:g}"] = functools.partial(lambda r: density.rebound()[r], r)
     return c
 
 
 #: Case name -> zero-argument function returning its record.
 CASES = _cases()
+
+#: Cases run by the job only (too long for the test suite on a 2-core CPU).
+JOB_ONLY = ("dense_packing_long",)

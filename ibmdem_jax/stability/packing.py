@@ -7,7 +7,9 @@ and with soft contacts (t_c = 0.3 ms, 10 DEM steps per t_c) so that it is
 deposited in ~10^4 DEM steps (bed overlap < 1 % R); the mobile grains are then spread
 upwards by ``dilation`` about the top of the fixed layer (every gap opens,
 no contact remains) and released in a liquid (mu = 0.1 Pa s) at rest: they
-pour back onto the bed. Frictionless grains at rest feel only normal
+pour back onto the bed. At rest: the mean grain speed below the deposition's
+rest threshold 1e-3 sqrt(g D) (:data:`ibmdem_jax.scenes.bed.REST_SPEED`) and
+the kinetic energy below 1 % of its peak. Frictionless grains at rest feel only normal
 springs, so the momentum balance closes on the host: the springs of the
 fixed layer and the bottom wall on the mobile grains plus the hydrodynamic
 force equal the buoyant weight sum (rho_p - rho_f) V g (the mobile-mobile
@@ -28,9 +30,13 @@ from ..coupling.assemble import make_simulation
 from ..coupling.rollout import run_simulation
 from ..dem.contact import normal_coeffs
 from ..scenes import registry
+from ..scenes.bed import REST_SPEED
 from ..scenes.inclined_plane import make_observe
 from . import checks
 from .runs import fluid_kinetic_energy
+
+#: The series computed from the state (finite whenever the state is).
+STATE_KEYS = ("z", "vel", "omega", "fluid_ke", "fz", "max_overlap", "mean_grain_speed")
 
 
 def _support_force(pos, radius, fixed, mass, box, khat) -> float:
@@ -116,14 +122,16 @@ def dense_packing(
     v_solid = np.sum(np.asarray(s["solid_fraction"]), -1) * area * h
     v_drift = float(np.max(np.abs(v_solid / v_solid[0] - 1)))
     speed = np.asarray(s["mean_grain_speed"])
-    rest = float(speed[-1]) / u_sn
+    rest = float(speed[-1]) / (REST_SPEED * math.sqrt(G * D))
     overlap = float(np.max(np.asarray(s["max_overlap"]))) / (0.5 * D * (1 - p["spread"]))
     gen = {
-        "finite": checks.all_finite(s),
+        # fluid_velocity / grain_velocity are NaN by definition where a plane holds no
+        # liquid / no grain (inclined_plane module doc): the state's series are checked
+        "finite": checks.all_finite({k: s[k] for k in STATE_KEYS}),
         "energy_bounded": e_ok,
         "in_domain": bool(np.all(z[:, mob] > 0) and np.all(z[:, mob] < box[2])),
         "overlap_small": overlap < checks.MAX_OVERLAP,
-        "expectation": rest < 1e-2
+        "expectation": rest < 1.0
         and ke[-1] < 1e-2 * ke.max()
         and abs(balance) < 0.02
         and v_drift < 0.01,
@@ -136,7 +144,9 @@ def dense_packing(
         dt=sim.dt,
         t_end=t_end,
         deposition_wall_s=t_dep,
-        final_mean_speed_over_v_sn=rest,
+        final_mean_speed_over_rest=rest,
+        final_mean_speed=float(speed[-1]),
+        schiller_naumann=u_sn,
         ke_final_over_max=float(ke[-1] / ke.max()),
         momentum_balance_residual=balance,
         support_force=support,
@@ -150,12 +160,12 @@ def dense_packing(
         resolution=resolution,
     )
     return checks.record(
-        f"dense packing: {n_grains} grains poured in fluid ({sim.n_steps} steps)",
+        f"dense packing: {n_grains} grains poured in fluid ({sim.n_steps} steps, {t_end:g} s)",
         "momentum balance residual",
         balance,
         "-",
-        "overlap < 5 % R; kinetic energy decays to rest; solid volume constant (< 1 %); "
-        "support + hydrodynamic force = buoyant weight (2 %)",
+        "overlap < 5 % R; at rest (<|v|> < 1e-3 sqrt(gD), KE < 1 % of peak); solid volume "
+        "constant (< 1 %); support + hydrodynamic force = buoyant weight (2 %)",
         gen,
         det,
         sim.n_steps,

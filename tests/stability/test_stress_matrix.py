@@ -12,13 +12,15 @@ apply to a case (no contact, prescribed motion) is None and not asserted.
 Each case's expectation and the numbers measured when the bounds were set
 are in its docstring below and in benchmarks/results/stress_matrix.json
 (python -m ibmdem_jax.jobs.stress_matrix --json ...). A case that fails
-honestly is kept as a strict xfail with its measured numbers.
+honestly is kept as a strict xfail with its measured numbers. The job-only
+cases (ibmdem_jax.stability.JOB_ONLY, e.g. the long packing run) are not run
+here.
 """
 
 import pytest
 
 from ibmdem_jax.jobs.stress_matrix import table
-from ibmdem_jax.stability import CASES
+from ibmdem_jax.stability import CASES, JOB_ONLY
 from ibmdem_jax.stability.checks import record
 
 SLOW = pytest.mark.slow
@@ -43,7 +45,12 @@ MARKS = {
     "roughness_1e-6": [SLOW],
     # e/e_max = 1.00004, overlap 3.1e-4 R
     "stiff_contact": [SLOW],
-    "dense_packing": [SLOW],
+    # 357 steps (0.25 s): balance -0.4 %, volume drift 0.13 %, overlap 0.3 % R, but
+    # <|v|> = 1.8e-3 m/s is 8x the rest threshold and KE 2.5 % of its peak
+    "dense_packing": [
+        SLOW,
+        _xfail("0.25 s after the pour <|v|> = 8 x the rest threshold, KE 2.5 % of peak"),
+    ],
     # step jump 2e-4 of the drag, K / Hasimoto 0.998
     "periodic_corner": [SLOW],
     "contact_start": [SLOW],
@@ -55,6 +62,8 @@ MARKS = {
 def _params():
     out = []
     for name in CASES:
+        if name in JOB_ONLY:
+            continue
         marks = MARKS.get(name, [SLOW])
         out.append(pytest.param(name, marks=marks, id=name))
     return out
