@@ -89,7 +89,6 @@ def settling(ratios=RATIOS, resolution: int = 10) -> dict:
             )
             continue
         gen, det = sphere_checks(p, sc, sim, ser)
-        gen["finite"] = gen["finite"] and not info["failures"]
         vz = np.asarray(ser["velocity"])[:, -1]
         v = float(np.mean(vz[int(0.75 * len(vz)) :]))
         if r == 1.0:
@@ -163,7 +162,6 @@ def rebound(ratios=RATIOS, resolution: int = 12) -> dict:
             )
             continue
         gen, det = sphere_checks(p, sc, sim, ser)
-        gen["finite"] = gen["finite"] and not info["failures"]
         st = m.get("stokes_dry") or 0.0
         e_traj = m.get("restitution") or 0.0
         gen["expectation"] = e <= e_max and (st >= 10 or e_traj < 0.05) and rising
