@@ -94,3 +94,31 @@ def test_record_and_table():
     text = table([ok, bad])
     assert "| a | x = 1 m | yes |" in text
     assert "| b | y = 2 | **no** (expectation) |" in text
+
+
+def test_peak_overlap_bounds_the_true_peak():
+    """A gap g(t) = |t - 0.37| - 0.2 (speed 1, true peak overlap 0.2 at t = 0.37)
+    sampled every 0.1: the samples see 0.17; the Lipschitz bound
+    (-g1 - g2 + L dt)/2 over each interval is >= the true peak and exact here
+    (the kink lies inside an interval: (0.17 + 0.13 + 0.1)/2 = 0.2)."""
+    import numpy as np
+
+    from ibmdem_jax.stability.checks import peak_overlap
+
+    t = np.arange(0.0, 1.0001, 0.1)
+    g = np.abs(t - 0.37) - 0.2
+    assert abs(-g.min() - 0.17) < 1e-12
+    assert abs(peak_overlap(g, np.ones_like(t), 0.1) - 0.2) < 1e-12
+
+
+def test_energy_bound():
+    """E(t) <= E(0) + W(t) + 5 % (E(0) + max W): a falling sphere converting
+    the work into kinetic energy passes; energy from nowhere fails."""
+    import numpy as np
+
+    from ibmdem_jax.stability.checks import energy_bound_ok
+
+    w = np.linspace(0.0, 1.0, 11)
+    assert energy_bound_ok(1.0 + 0.9 * w, w)[0]
+    ok, worst = energy_bound_ok(1.0 + 1.2 * w, w)
+    assert not ok and abs(worst - 0.1) < 1e-12
