@@ -17,6 +17,7 @@ from . import density, grid_cases, packing, sphere_cases
 def _cases() -> dict:
     c = {
         "stokes_sweep": sphere_cases.stokes_sweep,
+        "rebound_st1e4": sphere_cases.rebound_inviscid,
         "settling_re100": functools.partial(sphere_cases.settling_re, 100.0),
         "settling_re300": functools.partial(sphere_cases.settling_re, 300.0),
         "settling_re1000": functools.partial(sphere_cases.settling_re, 1000.0),

@@ -301,3 +301,21 @@ def contact_start(resolution: int = 10) -> dict:
         sim.n_steps,
         wall,
     )
+
+
+def rebound_inviscid(mu: float = 1.5e-4, resolution: int = 12) -> dict:
+    """The St = 152 set-up at mu = ``mu`` (St = rho_p v D / (9 mu) ~ 1e4 at
+    the approach speed; Re = rho_f v D / mu ~ 1.1e4, far beyond what D/dx 12
+    resolves): it must stay stable, and the contact-scale restitution, with
+    the fluid barely resisting, exceeds 0.9 e_max."""
+    values = _rebound_case(152, resolution, mu=mu)
+    return rebound_one(
+        f"rebound St ~ 1e4 (mu = {mu:g} Pa s)",
+        values,
+        "e_contact / e_max",
+        lambda m, d: (
+            m["contact_restitution"] / values["e_max"] > 0.9,
+            m["contact_restitution"] / values["e_max"],
+        ),
+        "stable at Re ~ 1e4; contact restitution > 0.9 e_max",
+    )
