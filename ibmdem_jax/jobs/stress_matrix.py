@@ -18,6 +18,10 @@ import sys
 import time
 
 
+def _num(x) -> str:
+    return "n/a" if x is None else f"{x:.4g}"
+
+
 def table(records: list[dict]) -> str:
     """The markdown table of ``records``."""
     lines = ["| case | figure measured | pass |", "|---|---|---|"]
@@ -26,8 +30,19 @@ def table(records: list[dict]) -> str:
         unit = "" if f["unit"] in ("-", "") else f" {f['unit']}"
         failed = [k for k, v in r["checks"].items() if v is False]
         mark = "yes" if r["passed"] else "**no** (" + ", ".join(failed) + ")"
-        lines.append(f"| {r['case']} | {f['name']} = {f['value']:.4g}{unit} | {mark} |")
+        lines.append(f"| {r['case']} | {f['name']} = {_num(f['value'])}{unit} | {mark} |")
     return "\n".join(lines)
+
+
+def _write(path, records: dict, argv, t0: float) -> None:
+    from ..stability import CASES
+
+    out = {
+        "command": "python -m ibmdem_jax.jobs.stress_matrix " + " ".join(argv or sys.argv[1:]),
+        "wall_s": time.perf_counter() - t0,
+        "records": [records[n] for n in CASES if n in records],
+    }
+    pathlib.Path(path).write_text(json.dumps(out, indent=1) + "\n")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -56,20 +71,17 @@ def main(argv: list[str] | None = None) -> int:
         rec = dict(rec, name=name, total_wall_s=time.perf_counter() - t)
         records[name] = rec
         print(
-            f"{name}: {rec['figure']['name']} = {rec['figure']['value']:.4g} "
+            f"{name}: {rec['figure']['name']} = {_num(rec['figure']['value'])} "
             f"pass={rec['passed']} ({rec['total_wall_s']:.0f} s)",
             flush=True,
         )
+        if args.json:  # after every case, so that a long run keeps what it has
+            _write(args.json, records, argv, t0)
     ordered = [records[n] for n in CASES if n in records]
     text = table(ordered)
     print(text)
     if args.json:
-        out = {
-            "command": "python -m ibmdem_jax.jobs.stress_matrix " + " ".join(argv or sys.argv[1:]),
-            "wall_s": time.perf_counter() - t0,
-            "records": ordered,
-        }
-        pathlib.Path(args.json).write_text(json.dumps(out, indent=1) + "\n")
+        _write(args.json, records, argv, t0)
     if args.markdown:
         pathlib.Path(args.markdown).write_text(text + "\n")
     return 0
