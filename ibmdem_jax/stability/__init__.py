@@ -42,5 +42,6 @@ def _cases() -> dict:
 #: Case name -> zero-argument function returning its record.
 CASES = _cases()
 
-#: Cases run by the job only (too long for the test suite on a 2-core CPU).
-JOB_ONLY = ("dense_packing_long",)
+#: Cases run by the job only (each over 8 min on a loaded 2-core CPU): the long
+#: packing run (856 steps) and the 3D van Leer settling (295k cells).
+JOB_ONLY = ("dense_packing_long", "settling_re300_3d_van_leer")

@@ -94,7 +94,7 @@ def settling(ratios=RATIOS, resolution: int = 10) -> dict:
         if r == 1.0:
             value, ok = abs(v) / u2, abs(v) / u2 < 0.01
             figure, expect = (
-                "|v| / v(ratio 2)",
+                "abs(v) / v(ratio 2)",
                 "neutral: no net settling (|v| < 1 % of v(ratio 2))",
             )
         else:

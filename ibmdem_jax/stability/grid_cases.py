@@ -144,7 +144,7 @@ def centre_on_face(resolution: int = 8) -> dict:
     det = dict(k_corner=ka, k_cell_centre=kb, hasimoto=a.metrics["hasimoto"])
     return checks.record(
         "centre exactly on cell faces (periodic corner)",
-        "|K_face / K_centre - 1|",
+        "abs(K_face / K_centre - 1)",
         diff,
         "-",
         "drag independent of the centre's place (< 1 %), within 3 % of Hasimoto",

@@ -255,7 +255,7 @@ def precision(resolution: int = 12) -> dict:
     }
     return checks.record(
         f"St 152 rebound float32 vs float64 (D/dx {resolution})",
-        "|e32/e64 - 1|",
+        "abs(e32 / e64 - 1)",
         rel,
         "-",
         "float32 restitution within 2 % of float64",

@@ -30,32 +30,44 @@ def _xfail(reason):
     return pytest.mark.xfail(strict=True, reason=reason)
 
 
-#: case -> marks. Measured values (float64, this machine) in the comments.
+#: case -> marks. Measured values (float64, this machine; all records in
+#: benchmarks/results/stress_matrix.json) in the comments.
 MARKS = {
-    # St 1.5..1556: contact e/e_max 0.985 at St 1556 (trajectory 0.77); St 8.9: e_traj 0.032
+    # St 1.5..1556: contact e/e_max 0.985 at St 1556 (trajectory 0.77); St 8.9:
+    # trajectory e 0.032 (contact scale 0.107); the mu = 1 Pa s sphere creeps
     "stokes_sweep": [SLOW],
+    # St 1.04e4 (Re 1.1e4): contact e/e_max 0.967, trajectory e 0.75, overlap < 1.9 % R
+    "rebound_st1e4": [SLOW],
     # Re 94 (target 100): v_t / v_SN,K = 0.977 at D/dx 10, central (axisymmetric)
     "settling_re100": [SLOW],
+    # Re 277 (target 300): 0.954
     "settling_re300": [SLOW],
-    # Re 867 (target 1000): v_t / v_SN,K = 0.896 at D/dx 10: 10.4 % low
+    # Re 867 (target 1000): 0.896, 10.4 % low
     "settling_re1000": [
         SLOW,
         _xfail("Re 1000 at D/dx 10: v_t = 0.896 v_SN,confined (Re 867), 10.4 % low"),
     ],
+    # min gap 2.1e-6 R at the records, peak-overlap bound 0.025 R
     "roughness_1e-6": [SLOW],
     # e/e_max = 1.00004, overlap 3.1e-4 R
     "stiff_contact": [SLOW],
-    # 357 steps (0.25 s): balance -0.4 %, volume drift 0.13 %, overlap 0.3 % R, but
-    # <|v|> = 1.8e-3 m/s is 8x the rest threshold and KE 2.5 % of its peak
+    # 357 steps (0.25 s): balance -0.42 %, volume drift 0.13 %, overlap 0.32 % R, but
+    # <|v|> = 2.2e-3 m/s is 10x the rest threshold and KE 2.5 % of its peak (at rest
+    # by 0.6 s: the job-only dense_packing_long, balance 3.7e-6)
     "dense_packing": [
         SLOW,
-        _xfail("0.25 s after the pour <|v|> = 8 x the rest threshold, KE 2.5 % of peak"),
+        _xfail("0.25 s after the pour <|v|> = 10 x the rest threshold, KE 2.5 % of peak"),
     ],
     # step jump 2e-4 of the drag, K / Hasimoto 0.998
     "periodic_corner": [SLOW],
+    # upward speed 0.3 % of v_Stokes, gap -6.6e-6 R
     "contact_start": [SLOW],
+    # corner vs cell centre 0.36 %, K / Hasimoto 0.991
     "centre_on_face": [SLOW],
+    # e 0.72009 (float64) vs 0.71998 (float32): 1.4e-4
     "precision_st152": [SLOW],
+    # settling 0.5..100: v / v_SN,K = 1.002, (neutral 0), 1.002, 1.004, 1.009, 1.043;
+    # rebound e_contact / e_max: 0 (St 9.1), -, 0.28, 0.49, 0.85, 0.995 (St 2080)
     # the prescribed approach is stepped with the eq. (3) model whatever the scene's
     # inertia (coupling.assemble: pre_step without inertia=), whose reported force
     # -rho rho_p / (rho_p - rho) I_F is infinite at rho_p = rho: NaN at step 1
