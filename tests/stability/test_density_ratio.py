@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 
 from ibmdem_jax.core.results import SimulationError
-from ibmdem_jax.correlations import confined_terminal_velocity, tube_wall_factor
+from ibmdem_jax.correlations import confined_schiller_naumann_velocity, tube_factor
 from ibmdem_jax.coupling.assemble import make_simulation
 from ibmdem_jax.coupling.models import MeasuredInternal
 from ibmdem_jax.coupling.rollout import run_simulation
@@ -165,7 +165,7 @@ def test_slightly_heavy_sphere_settles_onto_the_floor():
     0.8 % of terminal after 2.5 s)."""
     box, mu = (4 * D, 4 * D, 12 * D), 0.15
     r_t = math.sqrt(box[0] * box[1] / math.pi)
-    u_ref = confined_terminal_velocity(D, 1.2 * RHO_F, RHO_F, mu, tube_wall_factor(D / 2, r_t))
+    u_ref = confined_schiller_naumann_velocity(D, 1.2 * RHO_F, RHO_F, mu, tube_factor(D / 2 / r_t))
     v = {}
     for res in (10, 15, 20):
         _, vz, _ = _axisym_run(1.2, res, 0.4, 9 * D, box, lubrication=True, mu=mu)

@@ -1,0 +1,136 @@
+"""The stress matrix (ibmdem_jax.stability): every hard case runs to its end
+and passes its generic checks and its physical expectation.
+
+Generic checks (ibmdem_jax/stability/checks.py): every value finite; the
+mechanical energy (particles counted with rho_p - rho_f, the fluid's kinetic
+energy on the grid) never above its initial value plus the work of the
+buoyant weight, within 5 % of that scale (the smoothed interface); no centre
+outside the wall-bounded box; the peak overlap over the run, bounded between
+records from the substep speed extrema, below 5 % of R. A check that does not
+apply to a case (no contact, prescribed motion) is None and not asserted.
+
+Each case's expectation and the numbers measured when the bounds were set
+are in its docstring below and in benchmarks/results/stress_matrix.json
+(python -m ibmdem_jax.jobs.stress_matrix --json ...). A case that fails
+honestly is kept as a strict xfail with its measured numbers. The job-only
+cases (ibmdem_jax.stability.JOB_ONLY, e.g. the long packing run) are not run
+here.
+"""
+
+import pytest
+
+from ibmdem_jax.jobs.stress_matrix import table
+from ibmdem_jax.stability import CASES, JOB_ONLY
+from ibmdem_jax.stability.checks import record
+
+SLOW = pytest.mark.slow
+
+
+def _xfail(reason):
+    return pytest.mark.xfail(strict=True, reason=reason)
+
+
+#: case -> marks. Measured values (float64, this machine; all records in
+#: benchmarks/results/stress_matrix.json) in the comments.
+MARKS = {
+    # St 1.5..1556: contact e/e_max 0.985 at St 1556 (trajectory 0.77); St 8.9:
+    # trajectory e 0.032 (contact scale 0.107); the mu = 1 Pa s sphere creeps
+    "stokes_sweep": [SLOW],
+    # St 1.04e4 (Re 1.1e4): contact e/e_max 0.967, trajectory e 0.75, overlap < 1.9 % R
+    "rebound_st1e4": [SLOW],
+    # Re 94 (target 100): v_t / v_SN,K = 0.977 at D/dx 10, central (axisymmetric)
+    "settling_re100": [SLOW],
+    # Re 277 (target 300): 0.954
+    "settling_re300": [SLOW],
+    # Re 867 (target 1000): 0.896, 10.4 % low
+    "settling_re1000": [
+        SLOW,
+        _xfail("Re 1000 at D/dx 10: v_t = 0.896 v_SN,confined (Re 867), 10.4 % low"),
+    ],
+    # min gap 2.1e-6 R at the records, peak-overlap bound 0.025 R
+    "roughness_1e-6": [SLOW],
+    # e/e_max = 1.00004, overlap 3.1e-4 R
+    "stiff_contact": [SLOW],
+    # 357 steps (0.25 s): balance -0.42 %, volume drift 0.13 %, overlap 0.32 % R, but
+    # <|v|> = 2.2e-3 m/s is 10x the rest threshold and KE 2.5 % of its peak (at rest
+    # by 0.6 s: the job-only dense_packing_long, balance 3.7e-6)
+    "dense_packing": [
+        SLOW,
+        _xfail("0.25 s after the pour <|v|> = 10 x the rest threshold, KE 2.5 % of peak"),
+    ],
+    # step jump 2e-4 of the drag, K / Hasimoto 0.998
+    "periodic_corner": [SLOW],
+    # upward speed 0.3 % of v_Stokes, gap -6.6e-6 R
+    "contact_start": [SLOW],
+    # corner vs cell centre 0.36 %, K / Hasimoto 0.991
+    "centre_on_face": [SLOW],
+    # e 0.72009 (float64) vs 0.71998 (float32): 1.4e-4
+    "precision_st152": [SLOW],
+    # settling 0.5..100: v / v_SN,K = 1.002, (neutral 0), 1.002, 1.004, 1.009, 1.043;
+    # rebound e_contact / e_max: 0 (St 9.1), -, 0.28, 0.49, 0.85, 0.995 (St 2080)
+    # the prescribed approach is stepped with the eq. (3) model whatever the scene's
+    # inertia (coupling.assemble: pre_step without inertia=), whose reported force
+    # -rho rho_p / (rho_p - rho) I_F is infinite at rho_p = rho: NaN at step 1
+    "density_rebound_1": [
+        SLOW,
+        _xfail("neutral sphere with a prescribed approach: non-finite .force at step 1"),
+    ],
+}
+
+
+def _params():
+    out = []
+    for name in CASES:
+        if name in JOB_ONLY:
+            continue
+        marks = MARKS.get(name, [SLOW])
+        out.append(pytest.param(name, marks=marks, id=name))
+    return out
+
+
+@pytest.mark.parametrize("name", _params())
+def test_stress_case(name):
+    rec = CASES[name]()
+    applied = {k: v for k, v in rec["checks"].items() if v is not None}
+    assert set(applied) >= {"finite", "expectation"}
+    failed = [k for k, v in applied.items() if not v]
+    assert not failed, f"{name}: {failed} failed; {rec['figure']}; {rec['details']}"
+
+
+def test_record_and_table():
+    """A record's ``passed`` is the conjunction of the checks that apply (None:
+    not applicable); the table marks a failed row with the failing checks."""
+    ok = record("a", "x", 1.0, "m", "e", {"finite": True, "in_domain": None})
+    bad = record("b", "y", 2.0, "-", "e", {"finite": True, "expectation": False})
+    assert ok["passed"] and not bad["passed"]
+    text = table([ok, bad])
+    assert "| a | x = 1 m | yes |" in text
+    assert "| b | y = 2 | **no** (expectation) |" in text
+
+
+def test_peak_overlap_bounds_the_true_peak():
+    """A gap g(t) = |t - 0.37| - 0.2 (speed 1, true peak overlap 0.2 at t = 0.37)
+    sampled every 0.1: the samples see 0.17; the Lipschitz bound
+    (-g1 - g2 + L dt)/2 over each interval is >= the true peak and exact here
+    (the kink lies inside an interval: (0.17 + 0.13 + 0.1)/2 = 0.2)."""
+    import numpy as np
+
+    from ibmdem_jax.stability.checks import peak_overlap
+
+    t = np.arange(0.0, 1.0001, 0.1)
+    g = np.abs(t - 0.37) - 0.2
+    assert abs(-g.min() - 0.17) < 1e-12
+    assert abs(peak_overlap(g, np.ones_like(t), 0.1) - 0.2) < 1e-12
+
+
+def test_energy_bound():
+    """E(t) <= E(0) + W(t) + 5 % (E(0) + max W): a falling sphere converting
+    the work into kinetic energy passes; energy from nowhere fails."""
+    import numpy as np
+
+    from ibmdem_jax.stability.checks import energy_bound_ok
+
+    w = np.linspace(0.0, 1.0, 11)
+    assert energy_bound_ok(1.0 + 0.9 * w, w)[0]
+    ok, worst = energy_bound_ok(1.0 + 1.2 * w, w)
+    assert not ok and abs(worst - 0.1) < 1e-12
