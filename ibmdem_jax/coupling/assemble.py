@@ -382,7 +382,9 @@ def _coupled_simulation(scene, grid, space, params, dtype, common, pairs, hooks=
     n_pre = 0
     pre_step = None
     if scene.time.approach > 0:
-        _, pre_step = make_coupled_step(grid, dt, motion=PrescribedMotion(), **opts)
+        _, pre_step = make_coupled_step(
+            grid, dt, motion=PrescribedMotion(), inertia=inertia, **opts
+        )
         n_pre = min(int(round(float(scene.time.approach) / dt)), common["n_steps"])
     particles = _dem_particles(scene, dtype)
     use_pairs = eff.pair_contacts if pairs is None else pairs

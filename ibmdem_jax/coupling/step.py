@@ -395,9 +395,14 @@ def make_coupled_step(
         rho = params.fluid.rho
         drag = -rho * i_f
         if not free:
-            force, torque = jax.named_call(hydro_force, name="hydro_force")(
-                i_f, i_t, rho, params.rho_p
-            )
+            if inertia.needs_internal_momentum:
+                # constant velocity: the internal fluid's momentum is constant,
+                # so the surface force is -rho I_F (finite at any density ratio)
+                force, torque = drag, -rho * i_t
+            else:
+                force, torque = jax.named_call(hydro_force, name="hydro_force")(
+                    i_f, i_t, rho, params.rho_p
+                )
             dem = eqx.tree_at(lambda q: q.pos, p, p.pos + dt * p.vel)
             return CoupledState(fluid, dem, force, torque, drag, p.vel, p.omega, p.vel, p.vel)
         dmom = None

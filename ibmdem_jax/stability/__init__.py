@@ -42,6 +42,13 @@ def _cases() -> dict:
 #: Case name -> zero-argument function returning its record.
 CASES = _cases()
 
-#: Cases run by the job only (each over 8 min on a loaded 2-core CPU): the long
-#: packing run (856 steps) and the 3D van Leer settling (295k cells).
-JOB_ONLY = ("dense_packing_long", "settling_re300_3d_van_leer")
+#: Cases run by the job only, to keep the slow tests within the CI budget: the
+#: packing runs (357 and 856 steps, 11 and 19 min on a loaded 2-core CPU), the
+#: 3D van Leer settling (295k cells) and the Re-1000 settling. Their records
+#: (pass or fail) are in benchmarks/results/stress_matrix.json and README.md.
+JOB_ONLY = (
+    "dense_packing",
+    "dense_packing_long",
+    "settling_re300_3d_van_leer",
+    "settling_re1000",
+)

@@ -15,7 +15,7 @@ cylinder of radius ``R_t = sqrt(Lx Ly / pi)``):
 - a slightly heavy sphere (1.2) settles through the closed box onto its floor
   and comes to rest; its terminal velocity converges to within 5 % of the
   confined-drag estimate: Schiller-Naumann drag times the Haberman & Sayre
-  (1958) wall factor of the tube, ``K = 1.41`` at ``a / R_t = 0.148``.
+  (1958) wall factor of the tube, ``K = 1.80`` at ``a / R_t = 0.22``.
 """
 
 import dataclasses

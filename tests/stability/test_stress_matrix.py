@@ -12,9 +12,9 @@ apply to a case (no contact, prescribed motion) is None and not asserted.
 Each case's expectation and the numbers measured when the bounds were set
 are in its docstring below and in benchmarks/results/stress_matrix.json
 (python -m ibmdem_jax.jobs.stress_matrix --json ...). A case that fails
-honestly is kept as a strict xfail with its measured numbers. The job-only
-cases (ibmdem_jax.stability.JOB_ONLY, e.g. the long packing run) are not run
-here.
+honestly stays failing in the job's table. The job-only cases
+(ibmdem_jax.stability.JOB_ONLY: the packing runs, the 3D van Leer and the
+Re-1000 settling) are not run here.
 """
 
 import pytest
@@ -24,10 +24,6 @@ from ibmdem_jax.stability import CASES, JOB_ONLY
 from ibmdem_jax.stability.checks import record
 
 SLOW = pytest.mark.slow
-
-
-def _xfail(reason):
-    return pytest.mark.xfail(strict=True, reason=reason)
 
 
 #: case -> marks. Measured values (float64, this machine; all records in
@@ -42,22 +38,10 @@ MARKS = {
     "settling_re100": [SLOW],
     # Re 277 (target 300): 0.954
     "settling_re300": [SLOW],
-    # Re 867 (target 1000): 0.896, 10.4 % low
-    "settling_re1000": [
-        SLOW,
-        _xfail("Re 1000 at D/dx 10: v_t = 0.896 v_SN,confined (Re 867), 10.4 % low"),
-    ],
     # min gap 2.1e-6 R at the records, peak-overlap bound 0.025 R
     "roughness_1e-6": [SLOW],
     # e/e_max = 1.00004, overlap 3.1e-4 R
     "stiff_contact": [SLOW],
-    # 357 steps (0.25 s): balance -0.42 %, volume drift 0.13 %, overlap 0.32 % R, but
-    # <|v|> = 2.2e-3 m/s is 10x the rest threshold and KE 2.5 % of its peak (at rest
-    # by 0.6 s: the job-only dense_packing_long, balance 3.7e-6)
-    "dense_packing": [
-        SLOW,
-        _xfail("0.25 s after the pour <|v|> = 10 x the rest threshold, KE 2.5 % of peak"),
-    ],
     # step jump 2e-4 of the drag, K / Hasimoto 0.998
     "periodic_corner": [SLOW],
     # upward speed 0.3 % of v_Stokes, gap -6.6e-6 R
@@ -67,14 +51,8 @@ MARKS = {
     # e 0.72009 (float64) vs 0.71998 (float32): 1.4e-4
     "precision_st152": [SLOW],
     # settling 0.5..100: v / v_SN,K = 1.002, (neutral 0), 1.002, 1.004, 1.009, 1.043;
-    # rebound e_contact / e_max: 0 (St 9.1), -, 0.28, 0.49, 0.85, 0.995 (St 2080)
-    # the prescribed approach is stepped with the eq. (3) model whatever the scene's
-    # inertia (coupling.assemble: pre_step without inertia=), whose reported force
-    # -rho rho_p / (rho_p - rho) I_F is infinite at rho_p = rho: NaN at step 1
-    "density_rebound_1": [
-        SLOW,
-        _xfail("neutral sphere with a prescribed approach: non-finite .force at step 1"),
-    ],
+    # rebound e_contact / e_max: 0 (St 9.1), 0.136 (St 6.9), 0.28, 0.49, 0.85,
+    # 0.995 (St 2080)
 }
 
 
