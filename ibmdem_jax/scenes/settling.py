@@ -49,10 +49,10 @@ light sphere rises; outside the range the build refuses the ratio and
 names the setting that accepts it.
 
 The run is assembled from the scene by ``coupling.assemble.make_simulation``.
-Time step: ``dt = cfl h / u_ref`` with ``u_ref`` the largest of
-``release_velocity``, the Schiller-Naumann terminal velocity of an
-unbounded sphere and the viscous speed ``nu / D`` (a neutrally buoyant
-sphere has no terminal velocity), capped so that ``nu dt / h^2 <=
+Time step: ``dt = cfl h / u_ref`` with ``u_ref`` the larger of
+``release_velocity`` and the Schiller-Naumann terminal velocity of an
+unbounded sphere (the viscous speed ``nu / D`` when both vanish: a neutrally
+buoyant sphere released at rest), capped so that ``nu dt / h^2 <=
 diffusion_number``; Crank-Nicolson viscous terms; DEM substeps resolve t_c
 with ``steps_per_tc`` steps.
 
@@ -144,10 +144,10 @@ def build(p: dict, name: str = "settling") -> Scene:
     if p["lubrication"]:
         fx.add("lubrication")
     u_ref = max(
-        p["release_velocity"],
-        schiller_naumann_velocity(D, p["rho_p"], p["rho_f"], p["mu"]),
-        p["mu"] / (p["rho_f"] * D),
+        p["release_velocity"], schiller_naumann_velocity(D, p["rho_p"], p["rho_f"], p["mu"])
     )
+    if u_ref <= 0.0:  # neutrally buoyant and released at rest: the viscous speed
+        u_ref = p["mu"] / (p["rho_f"] * D)
     _check_free_phase(p, h, u_ref)
     return Scene(
         name=name,
