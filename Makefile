@@ -8,7 +8,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test slow ci bench lint
+.PHONY: demo test slow stress ci bench lint
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -27,6 +27,10 @@ test: $(STAMP)
 # the slow validation tests; pytest's exit 5 ("no tests collected") is not a failure
 slow: $(STAMP)
 	$(BIN)/python -m pytest -m slow -n 2 --dist loadfile || test $$? -eq 5
+
+# the longest stress-matrix cases (about 30 min on 2 cores), outside CI's budget
+stress: $(STAMP)
+	$(BIN)/python -m pytest -m stress -n 2 --dist loadfile
 
 bench: $(STAMP)
 	$(BIN)/python -m pip install -q -e '.[bench]'

@@ -8,11 +8,11 @@ kernel whose working directory is a temporary folder (the notebooks write
 their figures and run files under ``out/`` there); a cell that raises fails
 the test. ``notebooks/make_notebooks.py`` writes the stored notebooks.
 
-At the small size, on the project's 2-core CPU with other jobs running,
-quickstart takes about 20 s, inclined_plane about 50 s and rebound_and_fit
-(whose quick run fits on the ODE tier only: the resolved fit compiles the
-gradient of a whole coupled rebound, minutes, and runs at the default size)
-about 130 s.
+At the small size, on the project's 2-core CPU beside another test worker,
+quickstart took 46 s, inclined_plane 113 s and rebound_and_fit (whose quick
+run fits on the ODE tier only: the resolved fit compiles the gradient of a
+whole coupled rebound, minutes, and runs at the default size) 287 s; the
+last runs with the slow tests.
 """
 
 import pathlib
@@ -60,7 +60,8 @@ def test_stored_notebook_is_the_generators_and_was_run(name):
     assert len(_outputs(nb, _is_image)) >= MIN_IMAGES[name]
 
 
-SLOW: set = set()
+#: the fit notebook compiles the gradient of a rebound (minutes on 2 cores)
+SLOW = {"rebound_and_fit"}
 
 
 @pytest.mark.parametrize(

@@ -135,7 +135,9 @@ def make_dem_step(effects: Effects, space: Space, walls: Walls | None = None):
             jnp.zeros((), dt),
         )
         ctx = context(params, particles, 0.0, None, None)
-        f, t, ph, wh = contact_forces(state, params, ctx)
+        # one compiled evaluation (op-by-op dispatch of the contact kernels
+        # compiles every primitive separately: seconds on the host)
+        f, t, ph, wh = eqx.filter_jit(contact_forces)(state, params, ctx)
         return eqx.tree_at(lambda s: (s.force, s.torque), state, (f, t))
 
     def step_fn(

@@ -303,7 +303,8 @@ def reallocate(plist: PairList, pos, radius, space: Space, capacity, cell_capaci
         plist.pad,
         plist.skin,
     )
-    new = build_cell_list(jnp.asarray(pos), jnp.asarray(radius), space, fresh)
+    # compiled once per shape: op-by-op dispatch would compile each primitive
+    new = eqx.filter_jit(build_cell_list)(jnp.asarray(pos), jnp.asarray(radius), space, fresh)
     if hist is not None:
-        hist = carry_history(plist.idx, new.idx, hist)
+        hist = eqx.filter_jit(carry_history)(plist.idx, new.idx, hist)
     return new, hist

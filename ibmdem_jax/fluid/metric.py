@@ -68,22 +68,43 @@ def laplacian_component(ua, grid, a: int):
 
 
 def advection(u, grid, scheme: str = "central"):
-    if scheme != "central":
-        raise ValueError(f"advection = {scheme!r}; the axisymmetric solver supports ['central']")
+    """Advective rates ``-adv u_r``, ``-adv u_z`` in conservative (r-weighted) form.
+
+    ``scheme='central'``: second-order central, each (r, z) edge flux shared by
+    both components. ``scheme='van_leer'``: the transported velocity on every
+    face is the upwind MUSCL value with the van Leer limiter
+    (``operators._face_value``; the ghosts across the axis are odd for ``u_r``
+    and even for ``u_z``), the advecting velocity stays the centred average,
+    so the radial fluxes keep their ``r`` weights and vanish on the axis face.
+    Shapes as ``u``: ``(n_r, n_z)`` each [m/s^2].
+    """
+    from .operators import _face_value
+
+    if scheme not in ("central", "van_leer"):
+        raise ValueError(
+            f"advection = {scheme!r}; the axisymmetric solver supports ['central', 'van_leer']"
+        )
     ur, uz = u
     dr, dz = grid.spacing
     r_c, r_f = radii(grid, ur.dtype)
-    # r-momentum, centred on r-faces
+    # r-momentum, centred on r-faces: radial flux at cell centres
     c = 0.5 * (lower_face(ur, grid, 0) + ur)
-    f = r_c * c * c
+    f = r_c * c * (c if scheme == "central" else _face_value(ur, grid, 0, 0, c, -1, scheme))
     rate_r = (jnp.roll(f, -1, 0) - f) / (r_f * dr)
-    edge = 0.25 * (ur + neighbour(ur, grid, 1, 0, 1)) * (uz + neighbour(uz, grid, 0, 1, 1))
-    rate_r = rate_r + (edge - lower_face(edge, grid, 1)) / dz
+    # axial flux of u_r and radial flux of u_z on the (r, z) edges
+    vz = 0.5 * (uz + neighbour(uz, grid, 0, 1, 1))
+    vr = 0.5 * (ur + neighbour(ur, grid, 1, 0, 1))
+    if scheme == "central":
+        edge_r = edge_z = vr * vz
+    else:
+        edge_r = vz * _face_value(ur, grid, 1, 0, vz, 0, scheme)
+        edge_z = vr * _face_value(uz, grid, 0, 1, vr, 0, scheme)
+    rate_r = rate_r + (edge_r - lower_face(edge_r, grid, 1)) / dz
     # z-momentum, centred on z-faces
-    re = r_f * edge
+    re = r_f * edge_z
     rate_z = (re - lower_face(re, grid, 0)) / (r_c * dr)
     cz = 0.5 * (lower_face(uz, grid, 1) + uz)
-    fz = cz * cz
+    fz = cz * (cz if scheme == "central" else _face_value(uz, grid, 1, 1, cz, -1, scheme))
     rate_z = rate_z + (jnp.roll(fz, -1, 1) - fz) / dz
     return _mask(-rate_r, grid, 0), _mask(-rate_z, grid, 1)
 

@@ -66,12 +66,16 @@ def laplacian_scalar(p: jax.Array, grid) -> jax.Array:
 
 
 def _van_leer(q_up, q_upup, q_down):
-    """MUSCL face value with the van Leer limiter (TVD, 2nd order where smooth)."""
+    """MUSCL face value with the van Leer limiter (van Leer 1974; TVD, 2nd
+    order where smooth): ``q_up + phi(r) (q_down - q_up) / 2`` with
+    ``phi(r) = (r + |r|)/(1 + |r|)``, ``r = d1/d2``, i.e. half the harmonic
+    mean ``2 d1 d2 / (d1 + d2)`` of the two one-sided differences where they
+    agree in sign, and the upwind value where they do not (an extremum)."""
     d1 = q_up - q_upup
     d2 = q_down - q_up
-    denom = jnp.abs(d1) + jnp.abs(d2)
-    safe = jnp.where(denom > 0, denom, 1.0)
-    limited = jnp.where(d1 * d2 > 0, 2 * d1 * d2 / safe, 0.0)
+    same = d1 * d2 > 0
+    safe = jnp.where(same, d1 + d2, 1.0)
+    limited = jnp.where(same, 2 * d1 * d2 / safe, 0.0)
     return q_up + 0.5 * limited
 
 

@@ -34,14 +34,21 @@ def table(records: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def _write(path, records: dict, argv, t0: float) -> None:
+def _write(path, records: dict, argv, t0: float, header: dict) -> None:
+    """Write the records; the file's other keys (``machine``, ``note``) are
+    kept and this run is appended to its ``runs``."""
     from ..stability import CASES
 
-    out = {
+    run = {
         "command": "python -m ibmdem_jax.jobs.stress_matrix " + " ".join(argv or sys.argv[1:]),
         "wall_s": time.perf_counter() - t0,
-        "records": [records[n] for n in CASES if n in records],
+        "cases": [n for n in CASES if n in records and records[n].get("_new")],
     }
+    out = {k: v for k, v in header.items() if k != "records"}
+    out["runs"] = list(header.get("runs", [])) + [run]
+    out["records"] = [
+        {k: v for k, v in records[n].items() if k != "_new"} for n in CASES if n in records
+    ]
     pathlib.Path(path).write_text(json.dumps(out, indent=1) + "\n")
 
 
@@ -60,15 +67,15 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [n for n in names if n not in CASES]
     if unknown:
         raise SystemExit(f"unknown case(s) {unknown}; choose from {list(CASES)}")
-    records = {}
+    records, header = {}, {}
     if args.json and pathlib.Path(args.json).exists():
-        old = json.loads(pathlib.Path(args.json).read_text())
-        records = {r["name"]: r for r in old.get("records", [])}
+        header = json.loads(pathlib.Path(args.json).read_text())
+        records = {r["name"]: r for r in header.get("records", [])}
     t0 = time.perf_counter()
     for name in names:
         t = time.perf_counter()
         rec = CASES[name]()
-        rec = dict(rec, name=name, total_wall_s=time.perf_counter() - t)
+        rec = dict(rec, name=name, total_wall_s=time.perf_counter() - t, _new=True)
         records[name] = rec
         print(
             f"{name}: {rec['figure']['name']} = {_num(rec['figure']['value'])} "
@@ -76,12 +83,12 @@ def main(argv: list[str] | None = None) -> int:
             flush=True,
         )
         if args.json:  # after every case, so that a long run keeps what it has
-            _write(args.json, records, argv, t0)
+            _write(args.json, records, argv, t0, header)
     ordered = [records[n] for n in CASES if n in records]
     text = table(ordered)
     print(text)
     if args.json:
-        _write(args.json, records, argv, t0)
+        _write(args.json, records, argv, t0, header)
     if args.markdown:
         pathlib.Path(args.markdown).write_text(text + "\n")
     return 0

@@ -1,4 +1,4 @@
-"""Validated, immutable scene descriptions (see :mod:`.parts`)."""
+"""Validated, immutable scene descriptions (:mod:`.parts`, :mod:`.scene`)."""
 
 from .parts import (
     BOUNDARY_TYPES,
@@ -10,10 +10,10 @@ from .parts import (
     Gravity,
     Numerics,
     Particles,
-    Scene,
     TimeControl,
     Wall,
 )
+from .scene import Scene
 
 __all__ = [
     "BOUNDARY_TYPES",

@@ -20,7 +20,7 @@ def _cases() -> dict:
         "rebound_st1e4": sphere_cases.rebound_inviscid,
         "settling_re100": functools.partial(sphere_cases.settling_re, 100.0),
         "settling_re300": functools.partial(sphere_cases.settling_re, 300.0),
-        "settling_re1000": functools.partial(sphere_cases.settling_re, 1000.0),
+        "settling_re1000": functools.partial(sphere_cases.settling_re, 1000.0, 10, "van_leer"),
         "settling_re300_3d_van_leer": functools.partial(
             sphere_cases.settling_re, 300.0, 8, "van_leer", "3d"
         ),
@@ -41,14 +41,3 @@ def _cases() -> dict:
 
 #: Case name -> zero-argument function returning its record.
 CASES = _cases()
-
-#: Cases run by the job only, to keep the slow tests within the CI budget: the
-#: packing runs (357 and 856 steps, 11 and 19 min on a loaded 2-core CPU), the
-#: 3D van Leer settling (295k cells) and the Re-1000 settling. Their records
-#: (pass or fail) are in benchmarks/results/stress_matrix.json and README.md.
-JOB_ONLY = (
-    "dense_packing",
-    "dense_packing_long",
-    "settling_re300_3d_van_leer",
-    "settling_re1000",
-)

@@ -54,7 +54,8 @@ def settling_re(
     over the last quarter of the free records) against Schiller-Naumann
     divided by a wall factor K.
 
-    ``axisymmetric`` (central advection, the tier's only scheme): on the axis
+    ``advection``: ``'central'`` or the upwind-biased ``'van_leer'`` (MUSCL,
+    both tiers). ``axisymmetric``: on the axis
     of a no-slip cylinder of radius 20 D, K = 1.056 (Stokes; at higher Re the
     walls, far outside the Oseen length D/Re, matter less, so K bounds the
     reference's confinement error). ``3d``: a box 6 D x 6 D periodic

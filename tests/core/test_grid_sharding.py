@@ -29,6 +29,8 @@ import subprocess
 import sys
 import textwrap
 
+import pytest
+
 REPO = pathlib.Path(__file__).resolve().parents[2]
 
 COMMON = textwrap.dedent(
@@ -314,6 +316,7 @@ def test_sharded_fluid_step_matches_one_device():
     assert "OK" in proc.stdout
 
 
+@pytest.mark.slow
 def test_sharded_coupled_step_matches_one_device():
     """Four free spheres (D/dx = 6, rho_p/rho = 2.5) in a 32 x 24 x 16 box
     between no-slip walls, with wall and pair contacts, friction and

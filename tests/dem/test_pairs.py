@@ -235,6 +235,7 @@ def _obs(s):
     return s.force, s.torque, s.particles.pos, s.pairs.ref_pos[0, 0]
 
 
+@pytest.mark.slow
 def test_thin_periodic_trajectories_agree(thin_trajectories):
     (_, (_, _, xa, _)), (_, (_, _, xc, ref)) = thin_trajectories["all"], thin_trajectories["cell"]
     # separately integrated: only summation order differs; measured ~5e-14 [m], radii ~ 1
@@ -245,6 +246,7 @@ def test_thin_periodic_trajectories_agree(thin_trajectories):
     assert np.any(crossed[0, :, 0]) and np.any(crossed[-1, :, 0]) and np.any(crossed[-1, :, 1])
 
 
+@pytest.mark.slow
 def test_thin_periodic_forces_agree_every_step():
     """At every step of the thin-box cell-list run, step the same state with all pairs too."""
     st, step_fn, _, gravity = _thin_run("cell")
@@ -271,6 +273,7 @@ def test_thin_periodic_forces_agree_every_step():
     assert np.max(np.asarray(dtq)) < 1e-12
 
 
+@pytest.mark.slow
 def test_thin_periodic_overflow_reallocates_and_replays(thin_trajectories):
     st0, *_ = _thin_run("cell")
     need = int(st0.pairs.needed[0])  # pairs at t = 0; the settling column gains more

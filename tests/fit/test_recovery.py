@@ -62,13 +62,13 @@ def test_ode_tier_recovers_e_max_and_eta():
     assert r.loss_final < 1e-6 * r.loss_initial
 
 
-@pytest.mark.slow
+@pytest.mark.stress
 def test_ode_tier_recovers_t_c_at_low_stokes():
     r = _recover("ode", [12.0, 20.0, 40.0], {"t_c": 1e-4}, {"t_c": 1.3e-4}, ("t_c",))
     assert abs(r.fitted["t_c"] / 1e-4 - 1) < 0.01
 
 
-@pytest.mark.slow
+@pytest.mark.stress
 def test_resolved_axisymmetric_tier_recovers_e_max_and_eta():
     r = _recover(
         "axisymmetric",

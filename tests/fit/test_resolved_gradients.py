@@ -103,7 +103,11 @@ def _check_against_fd(outputs, x0, rel=FD_REL):
 
 
 @pytest.mark.parametrize(
-    "geom,res", [pytest.param("2d", 8, marks=pytest.mark.slow), ("axisymmetric", 8)]
+    "geom,res",
+    [
+        pytest.param("2d", 8, marks=pytest.mark.slow),
+        pytest.param("axisymmetric", 8, marks=pytest.mark.slow),
+    ],
 )
 def test_gradients_match_finite_differences(geom, res):
     outputs, sim = _case(geom, res)
@@ -112,7 +116,7 @@ def test_gradients_match_finite_differences(geom, res):
     assert jac[0, 0] > 0  # a more elastic contact restitutes more
 
 
-@pytest.mark.slow
+@pytest.mark.stress
 def test_gradients_match_finite_differences_3d():
     outputs, _ = _case("3d", 6)
     _check_against_fd(outputs, X0)

@@ -62,8 +62,9 @@ def test_translating_sphere_force_is_smooth_d8():
     assert abs(m["drag_over_stokes"] / m["hasimoto"] - 1) < 3e-2
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("res", [12, 16])
+@pytest.mark.parametrize(
+    "res", [pytest.param(12, marks=pytest.mark.slow), pytest.param(16, marks=pytest.mark.stress)]
+)
 @pytest.mark.parametrize("box", [3.0, 4.0])
 def test_hasimoto_drag_d12_d16(res, box):
     """Acceptance: within 3 % of Hasimoto/Zick-Homsy at D/dx = 12, 16 and

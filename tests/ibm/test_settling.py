@@ -41,7 +41,7 @@ def test_duct_factor_limits():
     assert abs((duct_factor(eps, 1.0) - 1) / eps - 1.903) < 1e-2
 
 
-@pytest.mark.slow
+@pytest.mark.stress
 def test_terminal_velocity_converges_and_matches_schiller_naumann():
     spec = registry.get("settling")
     v = {}

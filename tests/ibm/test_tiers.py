@@ -29,8 +29,9 @@ def _rel(a, b, key):
     return abs(b["metrics"][key] / a["metrics"][key] - 1)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("st", [152, 27])
+@pytest.mark.parametrize(
+    "st", [pytest.param(152, marks=pytest.mark.stress), pytest.param(27, marks=pytest.mark.slow)]
+)
 def test_rebound_tiers_agree_within_3_percent(st):
     r3, ra = _pair(kind="rebound", st=st)
     assert r3["metrics"]["rebounded"] and ra["metrics"]["rebounded"]

@@ -30,6 +30,7 @@ give the sphere an extra along-slope speed of order ``(rho/rho_p) g sin th t``,
 import math
 
 import numpy as np
+import pytest
 
 from ibmdem_jax.coupling.assemble import make_simulation
 from ibmdem_jax.coupling.models import MeasuredInternal
@@ -87,6 +88,7 @@ def _run(g, body_force, u_ref=0.2):
     return np.asarray(ser["t"]), np.asarray(ser["v"]), sim.dt
 
 
+@pytest.mark.slow
 def test_tilted_sphere_moves_like_the_vertical_one_in_the_falling_frame():
     g = 9.81
     a = g * math.sin(TH)

@@ -12,6 +12,7 @@ import time
 
 import h5py
 import numpy as np
+import pytest
 
 from ibmdem_jax.cli import main
 from ibmdem_jax.io.hdf5 import read_run
@@ -64,6 +65,7 @@ def _kill_when(proc, path, cond, timeout=120.0):
     raise AssertionError(f"{path} never reached the kill moment")
 
 
+@pytest.mark.slow
 def test_kill9_then_resume_is_bit_identical(tmp_path, capsys):
     ref_path, path, early = tmp_path / "ref.h5", tmp_path / "run.h5", tmp_path / "early.h5"
     ref = _popen("run", "rebound", *ARGS, "--out", str(ref_path))

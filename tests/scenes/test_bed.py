@@ -80,7 +80,7 @@ def bed250():
     return B.deposit_bed()
 
 
-@pytest.mark.slow
+@pytest.mark.stress
 def test_bed_rests_at_small_angle(bed250):
     """mu_c = 0.25: at 10 deg (measured limit ~20 deg) the tilted bed comes to rest."""
     bed = bed250
@@ -91,7 +91,7 @@ def test_bed_rests_at_small_angle(bed250):
     assert np.all(v[run.time >= 0.3] < B.REST_SPEED), v
 
 
-@pytest.mark.slow
+@pytest.mark.stress
 def test_bed_flows_at_large_angle(bed250):
     """mu_c = 0.25: at 35 deg the bed avalanches, <|v|> passes 0.05 sqrt(g D) and grows."""
     run = B.tilt_bed(bed250, 35.0, t_end=0.3, stop_above=0.5 * SQRT_GD)

@@ -17,6 +17,7 @@ SPEC = registry.get("inclined-plane")
 SMALL = dict(n_grains=12, resolution=5, length=4.0, width=3.0, height=5.0)
 
 
+@pytest.mark.slow
 def test_grain_free_film_matches_half_poiseuille():
     """No grains: the along-slope gravity drives a film of depth H = 10 D on a
     no-slip bed under a free-slip top to u = g sin(th) (H z - z^2/2) / nu.
@@ -92,7 +93,7 @@ def test_dry_bed_moves_on_a_steep_slope_and_not_on_a_gentle_one(kw):
         assert v < 1e-3
 
 
-@pytest.mark.slow
+@pytest.mark.stress
 def test_immersed_bed_findings_of_the_paper_on_a_smaller_bed():
     """The paper's three findings (sec. 4), on a smaller bed: 60 grains on a
     6 D x 3 D fixed layer, 6 D deep, D/dx = 5, 0.4 s (the film's viscous time

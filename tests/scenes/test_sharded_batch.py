@@ -97,6 +97,7 @@ def _run(code: str, n_devices: int, timeout: float = 300, env_extra=None):
     )
 
 
+@pytest.mark.slow
 def test_four_devices_match_one_device():
     """Five rebound members (mu 0.02..0.06 Pa s, e_max 0.97..0.6) on 4 virtual
     CPU devices and on 1: the state stays split along the batch axis (2 members

@@ -23,7 +23,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 import ibmdem_jax as ib
@@ -119,7 +119,14 @@ def _free_steps(scene, n=2):
 
 
 @pytest.mark.slow
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=8,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+    # every example compiles a coupled step (~10 s): report the first failing
+    # set as drawn rather than spend minutes shrinking it
+    phases=[Phase.explicit, Phase.reuse, Phase.generate],
+)
 @given(scene_overrides(ASSEMBLED, bad=False))
 def test_generated_scenes_step_finite(case):
     """A scene that builds takes two finite free steps (grids up to 32^3 cells

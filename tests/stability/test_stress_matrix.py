@@ -12,36 +12,52 @@ apply to a case (no contact, prescribed motion) is None and not asserted.
 Each case's expectation and the numbers measured when the bounds were set
 are in its docstring below and in benchmarks/results/stress_matrix.json
 (python -m ibmdem_jax.jobs.stress_matrix --json ...). A case that fails
-honestly stays failing in the job's table. The job-only cases
-(ibmdem_jax.stability.JOB_ONLY: the packing runs, the 3D van Leer and the
-Re-1000 settling) are not run here.
+honestly stays failing in the job's table (and is a strict xfail here).
+
+The cheap cases run with the slow tests; the long ones (marked ``stress``:
+the sweeps, the settling runs, the packing runs, the precision pair and the
+density rebounds) exceed the CI budget and run with ``make stress``
+(``pytest -m stress``), about an hour on 2 cores.
 """
 
 import pytest
 
 from ibmdem_jax.jobs.stress_matrix import table
-from ibmdem_jax.stability import CASES, JOB_ONLY
+from ibmdem_jax.stability import CASES
 from ibmdem_jax.stability.checks import record
+from ibmdem_jax.stability.density import RATIOS
 
 SLOW = pytest.mark.slow
+STRESS = pytest.mark.stress
 
 
-#: case -> marks. Measured values (float64, this machine; all records in
-#: benchmarks/results/stress_matrix.json) in the comments.
+#: case -> marks (default: slow). Measured values (float64, this machine; all
+#: records in benchmarks/results/stress_matrix.json) in the comments.
 MARKS = {
     # St 1.5..1556: contact e/e_max 0.985 at St 1556 (trajectory 0.77); St 8.9:
     # trajectory e 0.032 (contact scale 0.107); the mu = 1 Pa s sphere creeps
-    "stokes_sweep": [SLOW],
+    "stokes_sweep": [STRESS],
     # St 1.04e4 (Re 1.1e4): contact e/e_max 0.967, trajectory e 0.75, overlap < 1.9 % R
-    "rebound_st1e4": [SLOW],
+    "rebound_st1e4": [STRESS],
     # Re 94 (target 100): v_t / v_SN,K = 0.977 at D/dx 10, central (axisymmetric)
-    "settling_re100": [SLOW],
+    "settling_re100": [STRESS],
     # Re 277 (target 300): 0.954
-    "settling_re300": [SLOW],
+    "settling_re300": [STRESS],
+    # van Leer, axisymmetric D/dx 10 (the records give v_t / v_SN,K)
+    "settling_re1000": [STRESS],
+    # van Leer, 3D D/dx 8, 295k cells
+    "settling_re300_3d_van_leer": [STRESS],
     # min gap 2.1e-6 R at the records, peak-overlap bound 0.025 R
     "roughness_1e-6": [SLOW],
     # e/e_max = 1.00004, overlap 3.1e-4 R
     "stiff_contact": [SLOW],
+    # 0.25 s of pouring: the kinetic energy has not decayed to rest yet (it
+    # has by 0.6 s: dense_packing_long, momentum residual 3.7e-6)
+    "dense_packing": [
+        STRESS,
+        pytest.mark.xfail(strict=True, reason="not at rest after 0.25 s; at rest by 0.6 s"),
+    ],
+    "dense_packing_long": [STRESS],
     # step jump 2e-4 of the drag, K / Hasimoto 0.998
     "periodic_corner": [SLOW],
     # upward speed 0.3 % of v_Stokes, gap -6.6e-6 R
@@ -49,21 +65,16 @@ MARKS = {
     # corner vs cell centre 0.36 %, K / Hasimoto 0.991
     "centre_on_face": [SLOW],
     # e 0.72009 (float64) vs 0.71998 (float32): 1.4e-4
-    "precision_st152": [SLOW],
-    # settling 0.5..100: v / v_SN,K = 1.002, (neutral 0), 1.002, 1.004, 1.009, 1.043;
-    # rebound e_contact / e_max: 0 (St 9.1), 0.136 (St 6.9), 0.28, 0.49, 0.85,
-    # 0.995 (St 2080)
+    "precision_st152": [STRESS],
+    # settling 0.5..100 (one batched run, slow): v / v_SN,K = 1.002, (neutral
+    # 0), 1.002, 1.004, 1.009, 1.043; rebound (one batched run, stress):
+    # e_contact / e_max 0 (St 9.1), 0.136 (St 6.9), 0.28, 0.49, 0.85, 0.995 (St 2080)
+    **{f"density_rebound_{r:g}": [STRESS] for r in RATIOS},
 }
 
 
 def _params():
-    out = []
-    for name in CASES:
-        if name in JOB_ONLY:
-            continue
-        marks = MARKS.get(name, [SLOW])
-        out.append(pytest.param(name, marks=marks, id=name))
-    return out
+    return [pytest.param(n, marks=MARKS.get(n, [SLOW]), id=n) for n in CASES]
 
 
 @pytest.mark.parametrize("name", _params())
