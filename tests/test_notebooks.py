@@ -12,7 +12,7 @@ At the small size, on the project's 2-core CPU beside another test worker,
 quickstart took 46 s, inclined_plane 113 s and rebound_and_fit (whose quick
 run fits on the ODE tier only: the resolved fit compiles the gradient of a
 whole coupled rebound, minutes, and runs at the default size) 287 s; the
-last runs with the slow tests.
+last runs with the stress tests (``make stress``).
 """
 
 import pathlib
@@ -61,11 +61,11 @@ def test_stored_notebook_is_the_generators_and_was_run(name):
 
 
 #: the fit notebook compiles the gradient of a rebound (minutes on 2 cores)
-SLOW = {"rebound_and_fit"}
+STRESS = {"rebound_and_fit"}
 
 
 @pytest.mark.parametrize(
-    "name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n for n in sorted(CELLS)]
+    "name", [pytest.param(n, marks=pytest.mark.stress) if n in STRESS else n for n in sorted(CELLS)]
 )
 def test_notebook_executes(name, tmp_path, monkeypatch):
     from make_notebooks import build, execute

@@ -242,6 +242,11 @@ def max_overlap_ratio(pos, radius, fixed, box, walls_z=(0.0,)) -> float:
     return worst
 
 
+#: the most DEM steps a deposition may take (t_max / dt): a build-time bound,
+#: refused with a ValueError above it (2e6 steps of 250 grains: ~1 h on 2 cores)
+MAX_DEPOSITION_STEPS = 2_000_000
+
+
 @functools.lru_cache(maxsize=32)
 def _deposit(
     n_grains,
@@ -260,6 +265,14 @@ def _deposit(
     check_every,
 ):
     t0 = time.perf_counter()
+    dt = t_c / steps_per_tc
+    if t_max / dt > MAX_DEPOSITION_STEPS:
+        raise ValueError(
+            f"t_c = {t_c:g} s with steps_per_tc = {steps_per_tc}: the deposition may need "
+            f"{t_max / dt:.3g} DEM steps (t_max = {t_max:g} s); allowed t_c >= "
+            f"{t_max * steps_per_tc / MAX_DEPOSITION_STEPS:.3g} s at this steps_per_tc "
+            f"(at most {MAX_DEPOSITION_STEPS:.0e} steps)"
+        )
     dt_ = use_dtype(dtype)
     box = np.asarray(box_d, float) * diameter
     rng = np.random.default_rng(seed)

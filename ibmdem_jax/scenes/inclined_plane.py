@@ -168,6 +168,7 @@ def build(p: dict) -> Scene:
     )
     parts = walls = contact = None
     if p["grains"]:
+        contact = contact_part(p)  # validated before the deposition uses t_c, e_max
         bed = deposit_bed(
             n_grains=p["n_grains"],
             diameter=p["diameter"],
@@ -191,7 +192,6 @@ def build(p: dict) -> Scene:
         )
         ez = np.array([0.0, 0.0, 1.0])
         walls = (Wall(np.zeros(3), ez), Wall(lengths[2] * ez, -ez))
-        contact = contact_part(p)
     numerics = numerics_part(p, coupled="ibm" in fx)
     time = TimeControl(
         t_end=p["t_end"],

@@ -20,7 +20,9 @@ def _cases() -> dict:
         "rebound_st1e4": sphere_cases.rebound_inviscid,
         "settling_re100": functools.partial(sphere_cases.settling_re, 100.0),
         "settling_re300": functools.partial(sphere_cases.settling_re, 300.0),
-        "settling_re1000": functools.partial(sphere_cases.settling_re, 1000.0, 10, "van_leer"),
+        # the upwind scheme's boundary layer needs D/dx 24 at Re 1000: v_t /
+        # v_SN,K = 0.796, 0.863, 0.906 at D/dx 10, 16, 24 (central: 0.896 at 10)
+        "settling_re1000": functools.partial(sphere_cases.settling_re, 1000.0, 24, "van_leer"),
         "settling_re300_3d_van_leer": functools.partial(
             sphere_cases.settling_re, 300.0, 8, "van_leer", "3d"
         ),

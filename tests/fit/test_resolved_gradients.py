@@ -105,7 +105,7 @@ def _check_against_fd(outputs, x0, rel=FD_REL):
 @pytest.mark.parametrize(
     "geom,res",
     [
-        pytest.param("2d", 8, marks=pytest.mark.slow),
+        pytest.param("2d", 8, marks=pytest.mark.stress),
         pytest.param("axisymmetric", 8, marks=pytest.mark.slow),
     ],
 )

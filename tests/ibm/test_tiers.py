@@ -30,7 +30,7 @@ def _rel(a, b, key):
 
 
 @pytest.mark.parametrize(
-    "st", [pytest.param(152, marks=pytest.mark.stress), pytest.param(27, marks=pytest.mark.slow)]
+    "st", [pytest.param(152, marks=pytest.mark.stress), pytest.param(27, marks=pytest.mark.stress)]
 )
 def test_rebound_tiers_agree_within_3_percent(st):
     r3, ra = _pair(kind="rebound", st=st)

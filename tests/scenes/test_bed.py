@@ -98,3 +98,13 @@ def test_bed_flows_at_large_angle(bed250):
     v = run.mean_speed / SQRT_GD
     assert v[-1] > 0.5
     assert np.all(run.mean_vx[-5:] > 0.9 * run.mean_speed[-5:])  # downslope
+
+
+def test_a_deposition_beyond_the_step_budget_is_refused_before_it_runs():
+    """t_max / dt = 2 s x 20 / 1e-7 s = 4e8 DEM steps > MAX_DEPOSITION_STEPS:
+    a ValueError naming t_c and the smallest allowed value, at once."""
+    from ibmdem_jax.scenes.bed import MAX_DEPOSITION_STEPS, deposit_bed
+
+    with pytest.raises(ValueError, match=r"t_c = 1e-07 s .* allowed t_c >= 2e-05 s"):
+        deposit_bed(n_grains=12, t_c=1e-7)
+    assert MAX_DEPOSITION_STEPS == 2_000_000

@@ -40,6 +40,7 @@ def test_grain_free_film_matches_half_poiseuille():
     assert res.metrics["quasi_steady_time"] < 0.6
 
 
+@pytest.mark.slow
 def test_immersed_bed_runs_on_a_cell_list_and_reports_its_metrics(tmp_path):
     """A few grains on the fixed layer, coupled, a few records: finite, the
     cell list in use, every metric and series present, the figure written."""
@@ -56,6 +57,7 @@ def test_immersed_bed_runs_on_a_cell_list_and_reports_its_metrics(tmp_path):
     assert path.stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_overflowing_pair_list_is_grown_and_the_step_rerun():
     """A coupled run started with a pair list too small for its bed: the
     driver rejects each overflowing step, grows the list and re-runs the

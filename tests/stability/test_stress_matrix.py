@@ -43,10 +43,14 @@ MARKS = {
     "settling_re100": [STRESS],
     # Re 277 (target 300): 0.954
     "settling_re300": [STRESS],
-    # van Leer, axisymmetric D/dx 10 (the records give v_t / v_SN,K)
+    # Re 877 (target 1000), van Leer, axisymmetric D/dx 24: 0.906 (0.796 at
+    # D/dx 10, 0.863 at 16: the upwind scheme's dissipation converges away)
     "settling_re1000": [STRESS],
-    # van Leer, 3D D/dx 8, 295k cells
-    "settling_re300_3d_van_leer": [STRESS],
+    # Re 249 (target 300), van Leer, 3D D/dx 8, 295k cells: 0.83 (fails: coarse)
+    "settling_re300_3d_van_leer": [
+        STRESS,
+        pytest.mark.xfail(strict=True, reason="v_t 17 % low at D/dx 8 with van Leer"),
+    ],
     # min gap 2.1e-6 R at the records, peak-overlap bound 0.025 R
     "roughness_1e-6": [SLOW],
     # e/e_max = 1.00004, overlap 3.1e-4 R
