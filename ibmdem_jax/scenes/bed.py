@@ -321,9 +321,10 @@ def _deposit(
     )
     steps = len(speeds) * check_every
     if speeds[-1] >= rest:
-        raise RuntimeError(
+        raise ValueError(
             f"bed not at rest after t_max = {t_max:g} s: <|v|> = {speeds[-1]:.3g} m/s "
-            f"(rest: < {rest:.3g} m/s)"
+            f"(rest: < {rest:.3g} m/s); e_max = {e_max:g}, mu_c = {mu_c:g} dissipate too "
+            "little to deposit a bed: allowed e_max < 1 (the default 0.87 settles)"
         )
     q = state.particles
     pos = np.array(q.pos, float)
@@ -388,7 +389,7 @@ def deposit_bed(
     as the initial column (no top wall). Time step dt = t_c / steps_per_tc.
     The run stops at the first check (every ``check_every`` steps) with
     <|v|> < 1e-3 sqrt(g D) over the mobile grains, at most after ``t_max``
-    [s] (RuntimeError if not at rest by then). Raises ValueError when a grain
+    [s] (ValueError if not at rest by then). Raises ValueError when a grain
     sticks out of L_z (z_i + R_i >= L_z) or an overlap reaches 1 % of R.
     ``strategy``: pair list, "cell" or "all".
     Results are cached per argument tuple (the arrays are read-only).
