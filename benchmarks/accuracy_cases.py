@@ -39,8 +39,8 @@ from ibmdem_jax.data import GONDRET_CASES, load_gondret, measured_rebound
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 #: The validated coupling (scene defaults) and the paper's literal model.
-VALIDATED = dict(inertia="explicit", added_mass=0.5, lub_separation=0.0)
-PAPER = dict(inertia="implicit", added_mass=0.0, lub_separation=1.0)
+VALIDATED = dict(inertia="explicit", added_mass=0.5, wall_added_mass=True, lub_separation=0.24)
+PAPER = dict(inertia="implicit", added_mass=0.0, wall_added_mass=False, lub_separation=1.0)
 
 
 def measured_apex(st: int) -> float:

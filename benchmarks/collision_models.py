@@ -33,7 +33,13 @@ parameters e_max = 0.97, t_c = 1e-4 s, eta/R = 4e-4, as the input):
    added mass with each wall's potential-flow increment
    (``wall_added_mass``, C_M 0.803 at contact; no tuned parameter) on both
    Gondret cases and the St = 10..1000 sweep;
-6. ``timing``: the cost of one coupled step (St 152, axisymmetric D/dx = 20
+6. ``separation`` (not in the default parts; ``--json`` to keep the file):
+   the wall added mass with eq. (6) times s while the gap opens, s in
+   :data:`SEPARATION`, on St 27. s is chosen there by the larger of the
+   |first-apex| and |second-impact| errors (the acceptance's form: both
+   within 5 %); the choice is run on the held-out St 152, on the St sweep
+   and on the 3D tier at D/dx = 16. That choice is the scenes' default;
+7. ``timing``: the cost of one coupled step (St 152, axisymmetric D/dx = 20
    and 3D D/dx = 12), both models timed in turns (``time_interleaved``), so
    that the machine's load hits both alike: the speed-up of fewer substeps.
 
@@ -48,8 +54,16 @@ import time
 from benchmarks.accuracy_cases import run_isolated
 from benchmarks.common import RESULTS, machine, write_json
 
-ADDED_MASS = {"collision": "added_mass", "added_mass": 0.5}
+#: the plain added mass (isolated sphere's C_M, no wall increment, cavitating film)
+ADDED_MASS = {
+    "collision": "added_mass",
+    "added_mass": 0.5,
+    "wall_added_mass": False,
+    "lub_separation": 0.0,
+}
 WALL = dict(ADDED_MASS, wall_added_mass=True)
+#: the separation factor s of eq. (6) scanned with the wall added mass (part ``separation``)
+SEPARATION = (0.0, 0.1, 0.2, 0.225, 0.24, 0.25, 0.3)
 STEPS = (5, 10, 20)
 C_M = (0.0, 0.5)
 SWEEP_ST = (10.0, 30.0, 100.0, 300.0, 1000.0)
@@ -58,7 +72,12 @@ T_END = {27: 0.11, 152: 0.12}
 
 
 def stretched(n_c: int, c_m: float) -> dict:
-    return {"collision": "stretched", "collision_steps": n_c, "added_mass": c_m}
+    return dict(ADDED_MASS, collision="stretched", collision_steps=n_c, added_mass=c_m)
+
+
+def walled(s: float) -> dict:
+    """The wall added mass with eq. (6) times ``s`` while the gap opens."""
+    return dict(WALL, lub_separation=s)
 
 
 def gondret_run(st: int, model: dict, geometry="axisymmetric", res: int = 20) -> dict:
@@ -164,6 +183,26 @@ def sweep(model: dict, res: int) -> dict:
     }
 
 
+def worst(row: dict) -> float:
+    """max(|first-apex error|, |second-impact-time error|) (inf without a second impact)."""
+    if row["second_impact_error"] is None:
+        return float("inf")
+    return max(abs(row["apex_error"]), abs(row["second_impact_error"]))
+
+
+def separation(quick: bool = False) -> dict:
+    """Part 6 (module doc): s tuned on St 27, validated on St 152, the sweep and 3D."""
+    rows = [gondret_run(27, walled(s)) for s in SEPARATION]
+    best = min(rows, key=worst)["model"]
+    out = {"tune_rows": rows, "criterion": "max(|apex error|, |second impact error|)"}
+    out["chosen"] = best
+    out["validated"] = gondret_run(152, best)
+    if not quick:
+        out["sweep"] = sweep(best, 12)
+        out["3d"] = [gondret_run(st, best, "3d", 16) for st in (27, 152)]
+    return out
+
+
 def step_timing(models: dict, geometry: str, res: int, repeats: int = 20) -> dict:
     """Median time [s] of one free coupled step per model (module doc, part 5)."""
     import jax
@@ -225,6 +264,8 @@ def main(argv=None) -> dict:
         out["wall"] = [gondret_run(st, WALL) for st in (27, 152)]
         if not args.quick:
             out["wall_sweep"] = sweep(WALL, 12)
+    if "separation" in parts:
+        out["separation"] = separation(args.quick)
     if "timing" in parts:
         models = {"added_mass": ADDED_MASS, "stretched": chosen}
         out["timing"] = [step_timing(models, "axisymmetric", 20)]

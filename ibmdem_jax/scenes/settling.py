@@ -20,25 +20,25 @@ lateral faces or a 2-entry box; :class:`~ibmdem_jax.scene.Scene` refuses
 more than one sphere, off-axis positions or velocities, spin and oblique
 gravity or walls.
 
-Coupling defaults (validated against Gondret et al. 2002;
-``benchmarks/accuracy.py``): ``inertia='explicit'`` (the internal-fluid
-momentum measured on the grid), ``added_mass=0.5`` (the isolated sphere's
-C_M carried through collisions) and ``lub_separation=0`` (eq. (6) acts on the
-approach; the film cavitates on separation). The paper's literal model is
-``inertia=implicit added_mass=0 lub_separation=1``: it restitutes similarly
-(St 152: 0.83 vs 0.88 at D/dx = 20) but its first apex is 70-92 % low
-(St 27: 0.16 vs 1.97 mm; St 152: 2.3 vs 7.47 mm) — the lagged internal-fluid
-kick of eq. (3) and the film's suction on separation (docs/coupling.md,
-"Derivations", and ``dem.particles``).
+Coupling defaults (against Gondret et al. 2002; docs/validation.md,
+"Collision models"): ``inertia='explicit'`` (the internal-fluid momentum
+measured on the grid), ``added_mass=0.5`` (the isolated sphere's C_M carried
+through collisions) with ``wall_added_mass=True`` (each wall's potential-flow
+increment C_perp(R/d) - 1/2, 0.303 at contact; Kharlamov et al. 2007), and
+eq. (6) on the approach with ``lub_separation=0.24`` of it while the gap
+opens (a film bounded by cavitation; chosen on the St 27 trajectory). The
+paper's literal model is ``inertia=implicit added_mass=0 wall_added_mass=0
+lub_separation=1``: its first apex is 70-92 % low (St 27: 0.16 vs 1.97 mm;
+St 152: 2.3 vs 7.47 mm) — the lagged internal-fluid kick of eq. (3) and the
+film's suction on separation (docs/coupling.md, "Derivations", and
+``dem.particles``).
 
 ``collision = 'stretched'`` spreads each contact over ``collision_steps``
 fluid steps (t_c_eff = max(t_c, N_c dt), e_max kept; Kempe & Froehlich 2012,
 Costa et al. 2015; ``scene.Contact.collision_steps``) instead of resolving
 t_c inside one step. ``added_mass`` applies to both. Compared on the Gondret
-cases (docs/validation.md, "Collision models") it is not better than the
-default ``collision = 'added_mass'`` on both held-out cases, so it is not
-the default; nor is ``wall_added_mass`` (each wall's potential-flow
-increment on C_M), which closes the St 152 apex and overshoots St 27.
+cases it is not better than ``collision = 'added_mass'`` on both held-out
+cases, so it is not the default.
 
 Density ratios: each inertia model has its stable range, derived and
 measured in docs/coupling.md: ``inertia='implicit'`` needs

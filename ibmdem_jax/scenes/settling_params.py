@@ -57,7 +57,7 @@ PARAMS = (
     Param("lub_cutoff", 0.5, "-", "lubrication cut-off / R", float, 0.0, None, lo_open=True),
     Param(
         "lub_separation",
-        0.0,
+        0.24,
         "-",
         "eq. (6) factor while the gap opens (1 paper, 0 cavitating film)",
         float,
@@ -82,7 +82,7 @@ PARAMS = (
     Param("added_mass", 0.5, "-", "C_M carried through collisions (explicit)", float, 0.0, 1.0),
     Param(
         "wall_added_mass",
-        False,
+        True,
         "-",
         "C_M plus each wall's potential-flow increment (0.303 at contact; explicit)",
         bool,

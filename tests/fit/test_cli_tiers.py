@@ -26,7 +26,7 @@ def test_run_rebound_on_the_ode_tier(tmp_path):
     assert all(lo <= hi for lo, hi in zip(s["series"]["vz_min"], s["series"]["vz_max"]))
 
 
-@pytest.mark.slow
+@pytest.mark.stress  # about 2 minutes, nearly all compilation of the L-BFGS step
 def test_fit_gondret_trajectory_on_the_ode_tier(tmp_path):
     out = tmp_path / "fit.json"
     path = str(data_file("gondret2002", GONDRET_CASES[27]["file"]))

@@ -38,14 +38,14 @@ CASE = dict(
 )
 
 
-def _recover(tier, st, truth, start, names):
+def _recover(tier, st, truth, start, names, max_iter=60):
     p = registry.get("rebound").resolve(**CASE, **({"tier": "ode"} if tier == "ode" else {}))
     blank = FitData("points", {"St": np.asarray(st), "e": np.zeros(len(st))}, "synthetic", "text")
     res, init = get_tier(tier)(p, blank, names)
     e = np.asarray(jax.jit(res)({**init, **truth}))
     data = FitData("points", {"St": np.asarray(st), "e": e}, "synthetic", "text")
     res, init = get_tier(tier)(dict(p, **start), data, names)
-    return fit(res, init, names, method="lbfgs", max_iter=60)
+    return fit(res, init, names, method="lbfgs", max_iter=max_iter)
 
 
 @pytest.mark.slow
@@ -56,6 +56,7 @@ def test_ode_tier_recovers_e_max_and_eta():
         {"e_max": 0.9, "eta": 1e-3},
         {"e_max": 0.63, "eta": 1.3e-3},
         ("e_max", "eta"),
+        max_iter=12,  # measured: the loss falls 1e-19-fold by iteration 10
     )
     assert abs(r.fitted["e_max"] / 0.9 - 1) < 0.01
     assert abs(r.fitted["eta"] / 1e-3 - 1) < 0.01

@@ -23,27 +23,30 @@ def test_resting_sphere_feels_buoyant_weight_and_stays_put(inertia, c_m):
     """A heavy sphere (rho_p/rho_f = 8) resting on the bottom wall in still fluid:
     with the fluid solved for the dynamic pressure, f = 0 and the wall carries
     exactly the buoyant weight (rho_p - rho_f) V g (coupling/step.py), with
-    either inertia model. Over 1000 outer steps (with 2 x 10^5 DEM substeps)
-    the drift is < 1e-3 D (acceptance) and there is no jitter (|v| < 1e-6 of
-    the Stokes velocity)."""
+    either inertia model (explicit: the default, with the wall's added mass).
+    Over 1000 outer steps (with 2 x 10^5 DEM substeps) the drift is < 1e-3 D
+    (acceptance) and there is no jitter (|v| < 1e-6 of the Stokes velocity)."""
     D = 2e-3
-    # start at the static overlap: buoyant weight / k_n, k_n = khat m_DEM, where the
-    # DEM carries rho_p - rho_f (implicit) or rho_p + C_M rho_f (explicit)
-    khat, _ = normal_coeffs(jnp.asarray(0.97), jnp.asarray(1e-4))
-    rho_dem = 7000.0 if inertia == "implicit" else 8000.0 + c_m * 1000.0
-    z0 = D / 2 - 9.81 * 7000.0 / rho_dem / float(khat)
-    p, sim = _sim(
+    kw = dict(
         diameter=D,
         rho_p=8000.0,
         rho_f=1000.0,
         mu=0.1,
         box=(6e-3, 6e-3, 6e-3),
-        release_height=z0,
         resolution=8,
         t_end=1.0,
         inertia=inertia,
         added_mass=c_m,
+        wall_added_mass=inertia == "explicit",
     )
+    # start at the static overlap: buoyant weight / k_n, k_n = khat m_DEM, where the
+    # DEM carries rho_p - rho_f (implicit) or (rho_p + C rho_f) V, C = C_M plus the
+    # walls' increments at the start position (explicit; read off the built state)
+    khat, _ = normal_coeffs(jnp.asarray(0.97), jnp.asarray(1e-4))
+    _, probe = _sim(release_height=D / 2, **kw)
+    m_dem = float(probe.state.dem.particles.mass[0])
+    z0 = D / 2 - 9.81 * 7000.0 * (math.pi / 6 * D**3) / m_dem / float(khat)
+    p, sim = _sim(release_height=z0, **kw)
     params, state, free_step = sim.params, sim.state, sim.step
     z0 = float(state.particles.pos[0, -1])
 
@@ -70,12 +73,12 @@ def test_resting_sphere_feels_buoyant_weight_and_stays_put(inertia, c_m):
     [
         # eq. (3): |G| = rho/(rho_p - rho) < 1
         (
-            dict(rho_p=1500.0, inertia="implicit", added_mass=0.0),
+            dict(rho_p=1500.0, inertia="implicit", added_mass=0.0, wall_added_mass=False),
             "2",
             "added_mass=0.5 virtual_inertia=0",
         ),
         (
-            dict(rho_p=2000.0, inertia="implicit", added_mass=0.0),
+            dict(rho_p=2000.0, inertia="implicit", added_mass=0.0, wall_added_mass=False),
             "2",
             "added_mass=0.5 virtual_inertia=0",
         ),

@@ -85,8 +85,8 @@ def _case(**case):
 @pytest.mark.slow
 def test_lubrication_reduces_rebound_st27():
     """Paper's finding: without eq. (6) the St = 27 sphere rebounds clearly
-    higher (axisymmetric tier, D/dx = 12; measured restitution 0.84 vs 0.60,
-    apex 3.8 vs 2.0 mm)."""
+    higher (axisymmetric tier, D/dx = 12; measured restitution 0.82 vs 0.57,
+    apex 4.3 vs 1.9 mm)."""
     with_lub = _case(st=27, geometry="axisymmetric", resolution=12)
     without = _case(st=27, geometry="axisymmetric", resolution=12, extra={"lubrication": False})
     assert without["metrics"]["restitution"] > with_lub["metrics"]["restitution"] + 0.15
@@ -95,40 +95,33 @@ def test_lubrication_reduces_rebound_st27():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("st", [27, 152])
-def test_gondret_first_apex_within_25_percent(st):
-    """Acceptance: first rebound apex within 25 % of Gondret et al. 2002 with the
-    paper's contact parameters (e_max 0.97, t_c 1e-4 s, mu_c 0.25, eta/R 4e-4,
-    cut-off R/2) at the paper's resolution D/dx = 20, on the axisymmetric tier
-    (the 3D run at D/dx = 20 is out of reach of this CPU; tier agreement is
-    tested below), 8 D cylinder, with the scenes' validated coupling (measured
-    internal-fluid inertia, C_M = 1/2 carried through contact, eq. (6) on the
-    approach only; scenes/settling.py). Measured apex error: St 27 -2.2 %,
-    St 152 -12.8 %; the paper's literal model gives -92 % / -70 %
-    (benchmarks/accuracy.py). The tolerance is 25 % of the apex; the tighter
-    measured bounds of the apex and of the second impact time follow
-    (:data:`DEFAULT_BOUNDS`)."""
-    r = _case(st=st, geometry="axisymmetric", resolution=20, extra={"box_width": 8.0})
+def test_gondret_apex_and_second_impact_within_5_percent(st):
+    """Acceptance: the first rebound apex and the second impact time within 5 %
+    of Gondret et al. 2002 with the paper's contact parameters (e_max 0.97,
+    t_c 1e-4 s, mu_c 0.25, eta/R 4e-4, cut-off R/2) at the paper's resolution
+    D/dx = 20, on the axisymmetric tier (tier agreement is tested below), 8 D
+    cylinder, with the scenes' default coupling (measured internal-fluid
+    inertia; C_M = 1/2 plus the wall's potential-flow increment carried
+    through contact; eq. (6) on the approach and 0.24 of it while the gap
+    opens; scenes/settling.py). The separation factor 0.24 was chosen on the
+    St 27 trajectory, so St 152 is held out (docs/validation.md, "The film
+    on separation"). Measured: St 27 apex -3.9 %, second impact +4.4 %;
+    St 152 -3.8 %, +4.2 % (the runs of benchmarks/collision_models.py, same
+    t_end). Where the contact falls within a fluid step moves the St 27 apex:
+    -4.2 % and -4.8 % with t_end 0.1 s and 0.105 s (dt 0.03 % different).
+    The paper's literal model gives apexes -92 % / -70 %
+    (benchmarks/accuracy.py)."""
+    extra = {"box_width": 8.0, "t_end": 0.12 if st == 152 else 0.11}
+    r = _case(st=st, geometry="axisymmetric", resolution=20, extra=extra)
     assert r["metrics"]["rebounded"]
-    assert abs(r["error"]) < 0.25
     # the rebound speed, read off both trajectories by the same function (the
     # St 27 record starts after the impact, so speeds rather than ratios);
-    # measured at D/dx 20: St 27 0.251 vs 0.217 m/s, St 152 0.425 vs 0.523
+    # measured at D/dx 20: St 27 0.254 vs 0.217 m/s, St 152 0.447 vs 0.523
     from ibmdem_jax.data import measured_rebound
 
     measured = measured_rebound(st)["rebound_velocity"]
     assert abs(r["metrics"]["rebound_velocity"] / measured - 1) < 0.25
-    _assert_within_measured_bounds(st, r, DEFAULT_BOUNDS)
-
-
-#: |relative error| bounds (first apex, second impact time) of the scenes'
-#: default coupling (added mass C_M = 1/2, contact t_c) against Gondret et al.
-#: 2002 at D/dx = 20, axisymmetric, 8 D cylinder. The 5 % acceptance holds for
-#: the St 27 apex (measured -2.2 %) and the St 152 second impact (-1.3 %); it
-#: does not for the St 27 second impact (measured +5.6 %: the sphere's last
-#: 0.7 mm of approach, ~2 cells, is slower than measured, both collision
-#: models alike) nor the St 152 apex (-12.8 %), bounded just above the
-#: measured values (benchmarks/results/collision_models.json).
-DEFAULT_BOUNDS = {27: (0.05, 0.07), 152: (0.15, 0.05)}
+    _assert_within_measured_bounds(st, r, {27: (0.05, 0.05), 152: (0.05, 0.05)})
 
 
 def _assert_within_measured_bounds(st, r, bounds):
@@ -150,27 +143,13 @@ def test_stretched_collision_st152():
     -11.4 % (added mass: -12.8 %), the second impact -0.07 % (-1.3 %) off
     Gondret et al. 2002 (D/dx = 20, axisymmetric). Bounds: the apex 13 %, the
     second impact 5 % (the acceptance)."""
-    model = {"collision": "stretched", "collision_steps": 5, "added_mass": 0.5}
+    model = {
+        "collision": "stretched",
+        "collision_steps": 5,
+        "added_mass": 0.5,
+        "wall_added_mass": False,
+        "lub_separation": 0.0,
+    }
     r = _case(st=152, geometry="axisymmetric", resolution=20, extra={"box_width": 8.0, **model})
     assert r["metrics"]["substeps"] == 4 and r["metrics"]["rebounded"]
     _assert_within_measured_bounds(152, r, {152: (0.13, 0.05)})
-
-
-@pytest.mark.slow
-def test_wall_added_mass_st152():
-    """The added mass with the wall's potential-flow increment (0.803 at
-    contact; no tuned parameter, so both trajectories are held out): the St
-    152 first apex is -1.5 % (default: -12.8 %) and the second impact +5.6 %
-    (-1.3 %) off Gondret et al. 2002 (D/dx = 20, axisymmetric). At St 27 the
-    same model overshoots the apex by 16.6 % (docs/validation.md, "The added
-    mass next to the wall"), so it is not the default. Bounds: the apex 5 %
-    (the acceptance), the second impact 7 % (its measured +5.6 % misses the
-    5 % acceptance)."""
-    r = _case(
-        st=152,
-        geometry="axisymmetric",
-        resolution=20,
-        extra={"box_width": 8.0, "added_mass": 0.5, "wall_added_mass": True, "t_end": 0.12},
-    )
-    assert r["metrics"]["rebounded"]
-    _assert_within_measured_bounds(152, r, {152: (0.05, 0.07)})

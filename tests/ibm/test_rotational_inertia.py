@@ -50,6 +50,7 @@ def _sim(inertia="explicit", c_m=C_M, resolution=6):
         lubrication=False,
         inertia=inertia,
         added_mass=c_m,
+        wall_added_mass=False,  # a constant carried mass (rho_p + C_M rho_f) V
     )
     return make_simulation(spec.build(p))
 

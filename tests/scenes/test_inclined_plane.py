@@ -26,8 +26,11 @@ def test_grain_free_film_matches_half_poiseuille():
     time 4 H^2 / (pi^2 nu) = 0.10 s, and 10 of them leave e^-10 of the start.
     The MAC discretisation error is O((h/H)^2) = 4e-4 (tests/fluid/
     test_poiseuille.py: exactly (h/H)^2 at a no-slip wall), so 1 % is a bound
-    with margin on both."""
-    p = SPEC.resolve(grains=False, resolution=5, mu=10.0, t_end=1.0, record_every=50)
+    with margin on both. The film is uniform along and across the slope, so a
+    periodic column 1 D x 1 D wide holds it (measured error 1e-4)."""
+    p = SPEC.resolve(
+        grains=False, resolution=5, mu=10.0, t_end=1.0, record_every=50, length=1.0, width=1.0
+    )
     res = SPEC.run(SPEC.build(p), p, progress=False)
     H = 10 * p["diameter"]
     u = np.asarray(res.series["fluid_velocity"][-1])
