@@ -7,8 +7,8 @@
   of repeats), and its e/e_max next to the fit exp(-35/St);
 - the Gondret St = 27 and 152 runs of the ``rebound`` scene on the ODE tier
   (:func:`ibmdem_jax.ode.simulate_ode`, the set-up of
-  ``accuracy_cases.rebound_params``), for the scene's ``lub_separation = 0``
-  and the paper's 1: first apex and restitution (scene reading and the
+  ``accuracy_cases.rebound_params``), for ``lub_separation = 0`` (a
+  cavitating film) and the paper's 1: first apex and restitution (scene reading and the
   trajectory reading of ``data.trajectory_restitution``) against the data.
 """
 
