@@ -117,11 +117,17 @@ def gondret_run(st: int, model: dict, geometry="axisymmetric", res: int = 20) ->
     return row
 
 
+def _errors(row: dict) -> tuple[float, float] | None:
+    """(|first-apex error|, |second-impact-time error|), None without a second impact."""
+    if row["second_impact_error"] is None:
+        return None
+    return abs(row["apex_error"]), abs(row["second_impact_error"])
+
+
 def score(row: dict) -> float:
     """|first-apex error| + |second-impact-time error| (inf without a second impact)."""
-    if row["second_impact_error"] is None:
-        return float("inf")
-    return abs(row["apex_error"]) + abs(row["second_impact_error"])
+    e = _errors(row)
+    return float("inf") if e is None else sum(e)
 
 
 def tune(rows: list[dict]) -> list[dict]:
@@ -185,9 +191,8 @@ def sweep(model: dict, res: int) -> dict:
 
 def worst(row: dict) -> float:
     """max(|first-apex error|, |second-impact-time error|) (inf without a second impact)."""
-    if row["second_impact_error"] is None:
-        return float("inf")
-    return max(abs(row["apex_error"]), abs(row["second_impact_error"]))
+    e = _errors(row)
+    return float("inf") if e is None else max(e)
 
 
 def separation(quick: bool = False) -> dict:
