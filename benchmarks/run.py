@@ -15,6 +15,7 @@
     python benchmarks/run.py tier_gap [--quick] [--json FILE]
     python benchmarks/run.py bounds   [--quick] [--json FILE]
     python benchmarks/run.py collision_models [--quick] [--json FILE]
+    python benchmarks/run.py rebound_convergence [--quick] [--json FILE]
 
 ``all`` runs the suite (``benchmarks/suite.py``): every benchmark in its own
 process, then one table (``suite.md``), ``suite.json`` and a figure of every
@@ -47,6 +48,7 @@ SUITES = (
     "tier_gap",
     "bounds",
     "collision_models",
+    "rebound_convergence",
 )
 
 

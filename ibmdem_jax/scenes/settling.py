@@ -26,7 +26,10 @@ measured on the grid), ``added_mass=0.5`` (the isolated sphere's C_M carried
 through collisions) with ``wall_added_mass=True`` (each wall's potential-flow
 increment C_perp(R/d) - 1/2, 0.303 at contact; Kharlamov et al. 2007), and
 eq. (6) on the approach with ``lub_separation=0.24`` of it while the gap
-opens (a film bounded by cavitation; chosen on the St 27 trajectory). The
+opens (a film bounded by cavitation; chosen on the St 27 trajectory at
+D/dx 20 and ``cfl=0.3``). The rebound depends on the fluid step: at D/dx 20
+with ``cfl`` 4-16x smaller the first apex is 23-26 % (St 27) and 12-14 %
+(St 152) lower (docs/validation.md, "The rebound under refinement"). The
 paper's literal model is ``inertia=implicit added_mass=0 wall_added_mass=0
 lub_separation=1``: its first apex is 70-92 % low (St 27: 0.16 vs 1.97 mm;
 St 152: 2.3 vs 7.47 mm) — the lagged internal-fluid kick of eq. (3) and the
