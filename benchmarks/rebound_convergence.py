@@ -1,6 +1,7 @@
 """The Gondret rebounds under time-step and grid refinement.
 
-    python benchmarks/run.py rebound_convergence [--quick] [--json FILE] [--parts dt,dx,tc,inside|film]
+    python benchmarks/run.py rebound_convergence [--quick] [--json FILE]
+        [--parts dt,dx,tc,inside|film|instant]
 
 A contact lasts t_c = 1e-4 s; the fluid step at the advective Courant number
 ``cfl`` = 0.3 is 172 us (St 27) and 77 us (St 152) at D/dx = 20, so the
@@ -28,10 +29,15 @@ Parts (each scene run in a fresh process, axisymmetric tier, 8 D cylinder,
 5. ``film`` (``--json`` to keep it apart): the default at D/dx = 20 and
    ``cfl`` = 0.0375 (time-converged) with the separation factor s in
    :data:`FILM_S` at St 27 and s = 0 at St 152: whether any admissible s
-   meets 5 % once dt is converged.
+   meets 5 % once dt is converged;
+6. ``instant`` (``--json`` to keep it apart): no tuned film parameter and a
+   contact inside the step, refined in dt: s = 0 (the film cavitates on
+   separation) with t_c = dt/5, ``cfl`` in :data:`CFL` from 0.15 down at
+   D/dx = 20, then D/dx 16, 24 and 28 at ``cfl`` = 0.0375.
 
 Results: ``benchmarks/results/rebound_convergence.json`` (parts 1-4),
-``rebound_convergence_film.json`` (part 5) and
+``rebound_convergence_film.json`` (part 5), ``rebound_convergence_instant.json``
+(part 6) and
 ``rebound_convergence.png`` (apex and second-impact errors against dt).
 """
 
@@ -58,6 +64,11 @@ FILM_S = (0.0, 0.05, 0.1)
 MARKS = {"dt/default": "o", "dt/resolved": "s", "tc/default": "^", "inside/default": "v"}
 
 
+def _dt(st: int, cfl: float, res: int) -> float:
+    """The fluid step [s] of St ``st`` at ``cfl`` and D/dx ``res`` (advective limit)."""
+    return DT_CFL03[st] * (cfl / 0.3) * (20 / res)
+
+
 def _jobs(parts: set[str], quick: bool) -> list[tuple[str, int, dict, int]]:
     cfl = CFL[:2] if quick else CFL
     res = (16, 20) if quick else RESOLUTION
@@ -75,13 +86,17 @@ def _jobs(parts: set[str], quick: bool) -> list[tuple[str, int, dict, int]]:
             jobs += [("tc/default", st, {"cfl": c, "t_c": 1e-4 * c / 0.3}, 20) for st in ST]
     if "inside" in parts:
         for c in cfl[:3]:
-            jobs += [
-                ("inside/default", st, {"cfl": c, "t_c": DT_CFL03[st] * c / 0.3 / 5}, 20)
-                for st in ST
-            ]
+            jobs += [("inside/default", st, {"cfl": c, "t_c": _dt(st, c, 20) / 5}, 20) for st in ST]
     if "film" in parts:
         jobs += [("film/default", 27, {"cfl": 0.0375, "lub_separation": s}, 20) for s in FILM_S]
         jobs.append(("film/default", 152, {"cfl": 0.0375, "lub_separation": 0.0}, 20))
+    if "instant" in parts:
+        runs = [(c, 20) for c in cfl[1:]] + [(0.0375, r) for r in (16, 24, 28) if not quick]
+        for c, r in runs:
+            jobs += [
+                ("instant/s0", st, {"cfl": c, "lub_separation": 0.0, "t_c": _dt(st, c, r) / 5}, r)
+                for st in ST
+            ]
     return jobs
 
 
