@@ -108,7 +108,7 @@ def _run(job) -> dict:
 
 
 def plot(rows: list[dict], path) -> None:
-    """Apex and second-impact errors against dt / t_c, one panel per St."""
+    """Apex and second-impact errors [%] against dt [1e-4 s], one panel per St."""
     import matplotlib
     import matplotlib.ticker
 
@@ -148,7 +148,7 @@ def plot(rows: list[dict], path) -> None:
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(prog="rebound_convergence")
     ap.add_argument("--quick", action="store_true")
-    ap.add_argument("--json", default=str(RESULTS / "rebound_convergence.json"))
+    ap.add_argument("--json", default=None, help="output file (default: results/)")
     ap.add_argument("--parts", default="dt,dx,tc,inside")
     ap.add_argument("--workers", type=int, default=2, help="scene processes at once")
     args = ap.parse_args(argv)
@@ -162,7 +162,8 @@ def main(argv=None) -> dict:
         "rows": rows,
         "wall_s": time.perf_counter() - t0,
     }
-    path = write_json(out, args.json)
+    sfx = "_quick" if args.quick else ""
+    path = write_json(out, args.json or RESULTS / f"rebound_convergence{sfx}.json")
     if any(r["series"] in MARKS for r in rows):
         plot(rows, path.with_suffix(".png"))
     print(f"wrote {path}")
