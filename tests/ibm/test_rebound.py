@@ -109,6 +109,9 @@ def test_gondret_apex_and_second_impact_within_5_percent(st):
     St 152 -3.8 %, +4.2 % (the runs of benchmarks/collision_models.py, same
     t_end). Where the contact falls within a fluid step moves the St 27 apex:
     -4.2 % and -4.8 % with t_end 0.1 s and 0.105 s (dt 0.03 % different).
+    This holds at the scenes' cfl = 0.3: the rebound is not converged in the
+    fluid step (with cfl 4-16x smaller the apex is 23-26 % low at St 27 and
+    12-14 % at St 152; docs/validation.md, "The rebound under refinement").
     The paper's literal model gives apexes -92 % / -70 %
     (benchmarks/accuracy.py)."""
     extra = {"box_width": 8.0, "t_end": 0.12 if st == 152 else 0.11}
@@ -122,6 +125,42 @@ def test_gondret_apex_and_second_impact_within_5_percent(st):
     measured = measured_rebound(st)["rebound_velocity"]
     assert abs(r["metrics"]["rebound_velocity"] / measured - 1) < 0.25
     _assert_within_measured_bounds(st, r, {27: (0.05, 0.05), 152: (0.05, 0.05)})
+
+
+@pytest.mark.slow
+def test_carried_added_mass_meets_the_resolved_coupling_at_first_order_in_dt():
+    """Consistency of the carried added mass (C_M = 1/2 plus the wall
+    increment in the DEM inertia, its lagged reaction compensated in the held
+    force; docs/coupling.md) with the plain resolved coupling (no carried
+    mass, no compensation), same film (eq. (6), 0.24 of it on separation).
+    Once the fluid step resolves the contact (t_c = 1e-4 s over 3 and 6
+    steps) the two describe the same physics, so the distance between their
+    first apexes must vanish at the scheme's order, first in dt: halving dt
+    halves it. St 152, axisymmetric, D/dx 12, 8 D cylinder. Measured: 17.0
+    and 9.1 % of the measured apex at cfl 0.075 and 0.0375 (ratio 1.86; a
+    third halving, run to t_end 0.12 s, gives 4.8 %, ratio 1.92). The band
+    [1.5, 2.5] excludes zeroth order (1) and second order (4)."""
+    resolved = {
+        "collision": "added_mass",
+        "added_mass": 0.0,
+        "wall_added_mass": False,
+        "lub_separation": 0.24,
+    }
+    gaps = []
+    for cfl in (0.075, 0.0375):
+        runs = [
+            _case(
+                st=152,
+                geometry="axisymmetric",
+                resolution=12,
+                extra=dict(m, box_width=8.0, cfl=cfl),
+            )
+            for m in ({}, resolved)
+        ]
+        assert all(r["metrics"]["rebounded"] for r in runs)
+        gaps.append(runs[0]["error"] - runs[1]["error"])
+    assert gaps[0] > gaps[1] > 0
+    assert 1.5 < gaps[0] / gaps[1] < 2.5
 
 
 def _assert_within_measured_bounds(st, r, bounds):
