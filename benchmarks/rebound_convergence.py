@@ -53,8 +53,6 @@ from benchmarks.common import RESULTS, machine, write_json
 #: advective Courant numbers of part ``dt`` (0.3 is the scenes' default)
 CFL = (0.3, 0.15, 0.075, 0.0375, 0.01875)
 RESOLUTION = (12, 16, 20, 24, 28, 32)
-#: the fluid step [s] at cfl = 0.3, D/dx = 20 (advective limit: dt is proportional to cfl)
-DT_CFL03 = {27: 1.71875e-4, 152: 7.6923e-5}
 #: the resolved reference: the default's film, no carried added mass, no compensation
 RESOLVED = dict(ADDED_MASS, added_mass=0.0, lub_separation=0.24)
 ST = (27, 152)
@@ -65,8 +63,18 @@ MARKS = {"dt/default": "o", "dt/resolved": "s", "tc/default": "^", "inside/defau
 
 
 def _dt(st: int, cfl: float, res: int) -> float:
-    """The fluid step [s] of St ``st`` at ``cfl`` and D/dx ``res`` (advective limit)."""
-    return DT_CFL03[st] * (cfl / 0.3) * (20 / res)
+    """The scene's own fluid step [s] for St ``st`` at ``cfl`` and D/dx ``res``
+    (``coupling.assemble.natural_dt`` of the case :func:`gondret_run` builds)."""
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    from benchmarks.accuracy_cases import rebound_params
+    from ibmdem_jax.coupling.assemble import natural_dt
+    from ibmdem_jax.scenes import registry
+
+    spec = registry.get("rebound")
+    p = spec.resolve(**rebound_params(st, res, "axisymmetric", 8.0, cfl=cfl))
+    return natural_dt(spec.build(p))
 
 
 def _jobs(parts: set[str], quick: bool) -> list[tuple[str, int, dict, int]]:

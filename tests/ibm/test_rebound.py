@@ -75,8 +75,13 @@ def test_dry_limit_high_stokes():
     assert m["restitution"] < m["contact_restitution"]
 
 
-def _case(**case):
+def _benchmarks():
+    """Make the repository's ``benchmarks`` package importable."""
     sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parents[2]))
+
+
+def _case(**case):
+    _benchmarks()
     from benchmarks.accuracy_cases import run_case
 
     return run_case(dict(kind="rebound", **case))
@@ -140,12 +145,9 @@ def test_carried_added_mass_meets_the_resolved_coupling_at_first_order_in_dt():
     and 9.1 % of the measured apex at cfl 0.075 and 0.0375 (ratio 1.86; a
     third halving, run to t_end 0.12 s, gives 4.8 %, ratio 1.92). The band
     [1.5, 2.5] excludes zeroth order (1) and second order (4)."""
-    resolved = {
-        "collision": "added_mass",
-        "added_mass": 0.0,
-        "wall_added_mass": False,
-        "lub_separation": 0.24,
-    }
+    _benchmarks()
+    from benchmarks.rebound_convergence import RESOLVED
+
     gaps = []
     for cfl in (0.075, 0.0375):
         runs = [
@@ -155,7 +157,7 @@ def test_carried_added_mass_meets_the_resolved_coupling_at_first_order_in_dt():
                 resolution=12,
                 extra=dict(m, box_width=8.0, cfl=cfl),
             )
-            for m in ({}, resolved)
+            for m in ({}, RESOLVED)
         ]
         assert all(r["metrics"]["rebounded"] for r in runs)
         gaps.append(runs[0]["error"] - runs[1]["error"])
