@@ -1,7 +1,7 @@
 """The Gondret rebounds under time-step and grid refinement.
 
     python benchmarks/run.py rebound_convergence [--quick] [--json FILE]
-        [--parts dt,dx,tc,inside|film|instant]
+        [--parts dt,dx,tc,inside|film|instant|contact]
 
 A contact lasts t_c = 1e-4 s; the fluid step at the advective Courant number
 ``cfl`` = 0.3 is 172 us (St 27) and 77 us (St 152) at D/dx = 20, so the
@@ -24,20 +24,28 @@ Parts (each scene run in a fresh process, axisymmetric tier, 8 D cylinder,
    its ``cfl`` = 0.3 value, 1.72 at St 27 and 0.77 at St 152): how much of
    the dt dependence is dt/t_c;
 4. ``inside``: the default at D/dx = 20 with t_c = dt/5, a contact that
-   always ends inside one fluid step (the added-mass model's premise, and
-   the experiment's: a steel-glass contact lasts microseconds), refined in dt;
+   always ends inside one fluid step (the added-mass model's premise; a
+   steel-glass contact of these spheres lasts 15-32 us by Hertz, under the
+   77-172 us step at cfl 0.3), refined in dt;
 5. ``film`` (``--json`` to keep it apart): the default at D/dx = 20 and
    ``cfl`` = 0.0375 (time-converged) with the separation factor s in
    :data:`FILM_S` at St 27 and s = 0 at St 152: whether any admissible s
    meets 5 % once dt is converged;
 6. ``instant`` (``--json`` to keep it apart): no tuned film parameter and a
-   contact inside the step, refined in dt: s = 0 (the film cavitates on
-   separation) with t_c = dt/5, ``cfl`` in :data:`CFL` from 0.15 down at
-   D/dx = 20, then D/dx 16, 24 and 28 at ``cfl`` = 0.0375.
+   contact inside the step, :data:`INSTANT`: s = 0 (the film cavitates on
+   separation) with ``collision = 'within_step'`` (t_c_eff = min(t_c, dt/5)),
+   ``cfl`` in :data:`CFL` at D/dx = 20, then D/dx in :data:`INSTANT_RES` at
+   ``cfl`` = 0.0375; its figure is ``rebound_convergence_instant.png``;
+7. ``contact`` (``--json`` to keep it apart): s = 0 at D/dx 20 with t_c in
+   :data:`CONTACT_TC` at ``cfl`` 0.0375 and 0.01875 (dt = 21 and 11 us at
+   St 27, 9.6 and 4.8 us at St 152): whether a time-converged rebound
+   depends on t_c itself or on how many fluid steps resolve the contact;
+   then the paper's t_c at ``cfl`` 0.009375, and :data:`INSTANT` at ``cfl``
+   0.0375 with the wall's added-mass increment left out (C_M = 1/2).
 
 Results: ``benchmarks/results/rebound_convergence.json`` (parts 1-4),
 ``rebound_convergence_film.json`` (part 5), ``rebound_convergence_instant.json``
-(part 6) and
+(part 6), ``rebound_convergence_contact.json`` (part 7) and
 ``rebound_convergence.png`` (apex and second-impact errors against dt).
 """
 
@@ -56,6 +64,12 @@ RESOLUTION = (12, 16, 20, 24, 28, 32)
 #: the resolved reference: the default's film, no carried added mass, no compensation
 RESOLVED = dict(ADDED_MASS, added_mass=0.0, lub_separation=0.24)
 ST = (27, 152)
+#: part ``instant``: the contact ends within dt / 5 (``Contact.within_step``), no film on separation
+INSTANT = dict(collision="within_step", within_step=5, lub_separation=0.0)
+#: contact times [s] of part ``contact`` (1e-4 is the paper's)
+CONTACT_TC = (1e-4, 5e-5, 2.5e-5, 1.25e-5)
+#: D/dx of part ``instant``'s grid refinement at cfl 0.0375 (D/dx 20 is in its dt refinement)
+INSTANT_RES = (12, 16, 24, 28, 32)
 #: separation factors of part ``film`` (the default is 0.24; s >= 0)
 FILM_S = (0.0, 0.05, 0.1)
 #: the series the figure draws, and their markers
@@ -98,13 +112,22 @@ def _jobs(parts: set[str], quick: bool) -> list[tuple[str, int, dict, int]]:
     if "film" in parts:
         jobs += [("film/default", 27, {"cfl": 0.0375, "lub_separation": s}, 20) for s in FILM_S]
         jobs.append(("film/default", 152, {"cfl": 0.0375, "lub_separation": 0.0}, 20))
-    if "instant" in parts:
-        runs = [(c, 20) for c in cfl[1:]] + [(0.0375, r) for r in (16, 24, 28) if not quick]
-        for c, r in runs:
+    if "contact" in parts:
+        for c in cfl[3:]:
             jobs += [
-                ("instant/s0", st, {"cfl": c, "lub_separation": 0.0, "t_c": _dt(st, c, r) / 5}, r)
+                ("contact/s0", st, {"cfl": c, "lub_separation": 0.0, "t_c": t_c}, 20)
+                for t_c in CONTACT_TC
                 for st in ST
             ]
+        # the paper's t_c over 19 (St 27) and 42 (St 152) fluid steps; and the
+        # within-step contact carrying the isolated sphere's C_M = 1/2 only
+        jobs += [("contact/s0", st, {"cfl": cfl[-1] / 2, "lub_separation": 0.0}, 20) for st in ST]
+        no_wall = dict(INSTANT, cfl=0.0375, wall_added_mass=False)
+        jobs += [("contact/within_step_no_wall_mass", st, no_wall, 20) for st in ST]
+    if "instant" in parts:
+        runs = [(c, 20) for c in cfl] + [(0.0375, r) for r in INSTANT_RES if not quick]
+        for c, r in runs:
+            jobs += [("instant/s0", st, dict(INSTANT, cfl=c), r) for st in ST]
     return jobs
 
 
@@ -153,6 +176,49 @@ def plot(rows: list[dict], path) -> None:
     plt.close(fig)
 
 
+def plot_instant(rows: list[dict], path) -> None:
+    """Part ``instant``: errors [%] against dt at D/dx 20 and against D/dx at cfl 0.0375."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sel = [r for r in rows if r["series"] == "instant/s0"]
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), sharey=True)
+    panels = (
+        (lambda r: r["resolution"] == 20, lambda r: r["dt"] / 1e-4, "dt / 1e-4 s (D/dx = 20)"),
+        (lambda r: r["model"]["cfl"] == 0.0375, lambda r: r["resolution"], "D/dx (cfl = 0.0375)"),
+    )
+    for ax, (keep, x_of, xlabel) in zip(axes, panels, strict=True):
+        for st, color in zip(ST, ("C0", "C3"), strict=True):
+            pts = sorted((x_of(r), r) for r in sel if r["st"] == st and keep(r))
+            x = [p[0] for p in pts]
+            ax.plot(
+                x, [100 * p[1]["apex_error"] for p in pts], "o-", color=color, label=f"St {st} apex"
+            )
+            t2 = [(xi, p[1]["second_impact_error"]) for xi, p in zip(x, pts, strict=True)]
+            t2 = [(xi, 100 * e) for xi, e in t2 if e is not None]
+            if t2:
+                ax.plot(
+                    *zip(*t2, strict=True),
+                    "s--",
+                    mfc="none",
+                    color=color,
+                    label=f"St {st} 2nd impact",
+                )
+        ax.axhspan(-5, 5, color="0.9")
+        ax.set_xlabel(xlabel)
+        ax.grid(alpha=0.3)
+    axes[0].set_xscale("log")
+    axes[0].set_ylabel("error against the experiment [%]")
+    axes[0].set_title("within-step contact, s = 0: dt")
+    axes[1].set_title("the same: grid")
+    axes[1].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path.with_name("rebound_convergence_instant.png"), dpi=120)
+    plt.close(fig)
+
+
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(prog="rebound_convergence")
     ap.add_argument("--quick", action="store_true")
@@ -174,6 +240,8 @@ def main(argv=None) -> dict:
     path = write_json(out, args.json or RESULTS / f"rebound_convergence{sfx}.json")
     if any(r["series"] in MARKS for r in rows):
         plot(rows, path.with_suffix(".png"))
+    if any(r["series"] == "instant/s0" for r in rows):
+        plot_instant(rows, path.with_suffix(".png"))
     print(f"wrote {path}")
     return out
 

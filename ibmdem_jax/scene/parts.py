@@ -246,6 +246,12 @@ class Contact(eqx.Module):
             the contact stretched over N_c fluid steps (Kempe & Froehlich 2012,
             J. Fluid Mech. 709; Costa et al. 2015, Phys. Rev. E 92, 053012),
             :meth:`effective_t_c` (static).
+        within_step: None, or an integer M >= 1: the contact shortened to
+            ``min(t_c, dt / M)``, so that it ends inside one outer step at any
+            dt and the fluid never resolves it, as it cannot resolve a real
+            elastic contact (Hertz, steel on glass: 32 us for the 6 mm Gondret
+            sphere at 0.52 m/s, 15 us for the 3 mm one at 0.59 m/s),
+            :meth:`effective_t_c` (static; excludes ``collision_steps``).
     """
 
     e_max: float = 0.97
@@ -258,6 +264,7 @@ class Contact(eqx.Module):
     steps_per_tc: int = eqx.field(static=True, default=20)
     coefficients: str = eqx.field(static=True, default="paper")
     collision_steps: int | None = eqx.field(static=True, default=None)
+    within_step: int | None = eqx.field(static=True, default=None)
 
     def __check_init__(self):
         check_range("contact.e_max", self.e_max, 0.0, 1.0, lo_open=True)
@@ -272,21 +279,32 @@ class Contact(eqx.Module):
                 f"contact.steps_per_tc = {self.steps_per_tc!r}; allowed integers in [1, inf)"
             )
         check_choice("contact.coefficients", self.coefficients, ("paper", "exact"))
-        n_c = self.collision_steps
-        if n_c is not None and (
-            isinstance(n_c, bool) or not isinstance(n_c, (int, np.integer)) or n_c < 1
-        ):
+        for name in ("collision_steps", "within_step"):
+            n_c = getattr(self, name)
+            if n_c is not None and (
+                isinstance(n_c, bool) or not isinstance(n_c, (int, np.integer)) or n_c < 1
+            ):
+                raise ValueError(f"contact.{name} = {n_c!r}; allowed None or integers in [1, inf)")
+        if self.collision_steps is not None and self.within_step is not None:
             raise ValueError(
-                f"contact.collision_steps = {n_c!r}; allowed None or integers in [1, inf)"
+                f"contact.within_step = {self.within_step!r} with contact.collision_steps = "
+                f"{self.collision_steps!r}; a contact is stretched or shortened, not both: "
+                "set one of them to None"
             )
         if is_concrete(self.e_max) and is_concrete(self.t_c):
             self._check_substeps()
 
     def effective_t_c(self, dt: float):
         """Contact time [s] the DEM resolves with outer step ``dt`` [s]: ``t_c``,
-        or ``max(t_c, N_c dt)`` stretched. The coefficients ``k_n = m_eff (pi^2 +
+        ``max(t_c, N_c dt)`` stretched, or ``min(t_c, dt / M)`` within the step.
+        The coefficients ``k_n = m_eff (pi^2 +
         ln^2 e_max) / t_c_eff^2``, ``gamma_n = -2 m_eff ln(e_max) / t_c_eff``
         (``dem.contact``) keep the dry restitution ``e_max`` at any length."""
+        if self.within_step is not None:
+            short = float(dt) / float(self.within_step)
+            if is_concrete(self.t_c):
+                return min(float(self.t_c), short)
+            return jnp.minimum(self.t_c, short)
         if self.collision_steps is None:
             return self.t_c
         stretched = float(self.collision_steps) * float(dt)

@@ -9,9 +9,12 @@ from ..scene import Contact, Numerics
 def contact_part(p: dict) -> Contact:
     """:class:`~ibmdem_jax.scene.Contact` from ``e_max``, ``t_c``, ``mu_c``, ``eta``,
     ``lub_cutoff``, ``lub_separation``, ``steps_per_tc`` and (when given)
-    ``collision`` / ``collision_steps``: ``'stretched'`` spreads the contact
-    over ``collision_steps`` fluid steps (``Contact.collision_steps``)."""
-    stretched = p.get("collision", "added_mass") == "stretched"
+    ``collision`` / ``collision_steps`` / ``within_step``: ``'stretched'`` spreads
+    the contact over ``collision_steps`` fluid steps (``Contact.collision_steps``),
+    ``'within_step'`` ends it within 1/``within_step`` of one
+    (``Contact.within_step``)."""
+    mode = p.get("collision", "added_mass")
+    stretched, within = mode == "stretched", mode == "within_step"
     return Contact(
         e_max=p["e_max"],
         t_c=p["t_c"],
@@ -21,6 +24,7 @@ def contact_part(p: dict) -> Contact:
         lub_separation=p["lub_separation"],
         steps_per_tc=p["steps_per_tc"],
         collision_steps=p["collision_steps"] if stretched else None,
+        within_step=p["within_step"] if within else None,
     )
 
 

@@ -41,7 +41,11 @@ fluid steps (t_c_eff = max(t_c, N_c dt), e_max kept; Kempe & Froehlich 2012,
 Costa et al. 2015; ``scene.Contact.collision_steps``) instead of resolving
 t_c inside one step. ``added_mass`` applies to both. Compared on the Gondret
 cases it is not better than ``collision = 'added_mass'`` on both held-out
-cases, so it is not the default.
+cases, so it is not the default. ``collision = 'within_step'`` ends each
+contact within ``dt / within_step`` (t_c_eff = min(t_c, dt / M);
+``scene.Contact.within_step``), the paper's premise of a contact far
+shorter than a fluid step kept at any dt; with ``lub_separation = 0`` its
+Gondret rebound converges in dt (at ``cfl = 0.0375``; docs/validation.md).
 
 Density ratios: each inertia model has its stable range, derived and
 measured in docs/coupling.md: ``inertia='implicit'`` needs

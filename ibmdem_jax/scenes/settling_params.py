@@ -101,11 +101,13 @@ PARAMS = (
         "collision",
         "added_mass",
         "-",
-        "contact in time: t_c as given, or stretched to max(t_c, collision_steps dt)",
+        "contact in time: t_c as given, stretched to max(t_c, collision_steps dt), "
+        "or within the step, min(t_c, dt / within_step)",
         str,
-        choices=("added_mass", "stretched"),
+        choices=("added_mass", "stretched", "within_step"),
     ),
     Param("collision_steps", 10, "-", "N_c: fluid steps a stretched contact lasts", int, 1, 1000),
+    Param("within_step", 5, "-", "M: a within-step contact lasts at most dt / M", int, 1, 1000),
     Param(
         "geometry",
         "3d",
@@ -139,6 +141,7 @@ STATIC_KEYS = (
     "steps_per_tc",
     "collision",
     "collision_steps",
+    "within_step",
     "release_height",
     "release_velocity",
     "approach_length",

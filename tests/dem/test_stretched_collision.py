@@ -1,5 +1,6 @@
-"""The stretched collision (``Contact.collision_steps``; Costa et al. 2015,
-Kempe & Froehlich 2012): a contact spread over N_c outer steps, e_max kept."""
+"""The contact in time: stretched (``Contact.collision_steps``; Costa et al.
+2015, Kempe & Froehlich 2012), a contact spread over N_c outer steps, or
+within the step (``Contact.within_step``), ended within dt / M; e_max kept."""
 
 import math
 
@@ -13,12 +14,12 @@ from ibmdem_jax.scene import Contact, Effects, Particles, Scene, TimeControl, Wa
 from ibmdem_jax.scenes import registry
 
 
-def _dry_impact(n_c, dt, v=0.5, r=1.5e-3, t_c=1e-4, e_max=0.97):
-    """A dry steel sphere hits a wall at v with outer step dt (a fluid step's
-    size), no gravity; returns (sim, contact duration, restitution)."""
-    gap0 = 2.37 * dt * v  # first touch after 2.37 steps (an arbitrary phase)
-    t_end = (2.37 + 1.5 * n_c + 4) * dt
-    scene = Scene(
+def _dry_scene(dt, contact, n_c=1, v=0.5, r=1.5e-3, phase=2.37):
+    """A dry steel sphere that touches a wall after ``phase`` outer steps at v,
+    no gravity; lasts ``phase + 1.5 n_c + 4`` steps of dt (a fluid step's size)."""
+    gap0 = phase * dt * v
+    t_end = (phase + 1.5 * n_c + 4) * dt
+    return Scene(
         name="stretched",
         effects=Effects(frozenset({"wall_contact"})),
         time=TimeControl(t_end=math.ceil(t_end / dt) * dt, dt=dt),
@@ -31,16 +32,26 @@ def _dry_impact(n_c, dt, v=0.5, r=1.5e-3, t_c=1e-4, e_max=0.97):
             (False,),
         ),
         walls=(Wall(np.zeros(3), np.array([0.0, 0.0, 1.0])),),
-        contact=Contact(e_max=e_max, t_c=t_c, mu_c=0.0, collision_steps=n_c),
+        contact=contact,
     )
-    sim = make_simulation(scene)
 
+
+def _samples(sim, scene):
     def observe(s):
         q = s.particles
         return {"t": s.time, "gap": q.pos[0, 2] - q.radius[0], "v": q.vel[0, 2]}
 
     _, s = run_simulation(sim, observe, progress=False, walls=scene.walls)
-    t, gap, vz = (np.asarray(s[k]) for k in ("t", "gap", "v"))
+    return (np.asarray(s[k]) for k in ("t", "gap", "v"))
+
+
+def _dry_impact(n_c, dt, v=0.5, t_c=1e-4, e_max=0.97):
+    """A dry steel sphere hits a wall at v with outer step dt (a fluid step's
+    size), no gravity; returns (sim, contact duration, restitution)."""
+    contact = Contact(e_max=e_max, t_c=t_c, mu_c=0.0, collision_steps=n_c)
+    scene = _dry_scene(dt, contact, n_c=n_c, v=v)
+    sim = make_simulation(scene)
+    t, gap, vz = _samples(sim, scene)
     # free flight is straight (no gravity), so the touch and the release are
     # exact extrapolations from the last free sample before and the first after
     a = int(np.argmax(gap <= 0)) - 1
@@ -93,3 +104,44 @@ def test_scene_parameters_select_the_model():
     assert spec.build(p).contact.collision_steps == 8
     p = spec.resolve(collision="added_mass", geometry="axisymmetric")
     assert spec.build(p).contact.collision_steps is None
+    assert spec.build(p).contact.within_step is None
+    p = spec.resolve(collision="within_step", within_step=4, geometry="axisymmetric")
+    c = spec.build(p).contact
+    assert c.within_step == 4 and c.collision_steps is None
+    with pytest.raises(ValueError, match="within_step"):
+        spec.resolve(collision="within_step", within_step=0)
+
+
+@pytest.mark.parametrize("phase", [2.37, 2.9])
+def test_a_within_step_contact_ends_inside_one_outer_step_and_restitutes_e_max(phase):
+    """``within_step = 5`` with dt = 2e-5 s (< t_c = 1e-4 s): t_c_eff = dt/5,
+    100 DEM substeps per outer step (20 per contact), restitution e_max (the
+    clipped law, to 1 %: its substep error is of the stretched case's, 1e-4).
+    A contact of dt/5 overlaps at most one outer-step boundary (none from
+    phase 0.37, one from 0.9), so the fluid step sees the sphere in contact
+    at most once."""
+    dt = 2e-5
+    scene = _dry_scene(dt, Contact(e_max=0.97, t_c=1e-4, mu_c=0.0, within_step=5), phase=phase)
+    sim = make_simulation(scene)
+    assert float(sim.params.dem.t_c) == pytest.approx(dt / 5, rel=1e-12)
+    assert sim.n_sub == 100
+    _, gap, vz = _samples(sim, scene)
+    e_clip, _ = (float(x) for x in clipped_law(0.97, dt / 5))
+    assert abs(vz[-1] / 0.5 / e_clip - 1) < 0.01, vz[-1]
+    assert int(np.sum(gap < 0)) == (0 if phase % 1 < 0.8 else 1)
+
+
+def test_a_within_step_contact_shorter_than_dt_over_m_is_kept():
+    """t_c_eff = min(t_c, dt/M): a coarse outer step leaves t_c as given; a
+    contact is stretched or shortened, not both."""
+    c = Contact(t_c=1e-4, within_step=5)
+    assert c.effective_t_c(1e-3) == 1e-4
+    assert c.effective_t_c(2e-5) == pytest.approx(4e-6)
+    with pytest.raises(ValueError, match="within_step"):
+        Contact(within_step=5, collision_steps=10)
+
+
+@pytest.mark.parametrize("bad", [0, -3, 2.5, True, "10"])
+def test_bad_within_step_is_refused(bad):
+    with pytest.raises(ValueError, match="within_step"):
+        Contact(within_step=bad)

@@ -165,6 +165,37 @@ def test_carried_added_mass_meets_the_resolved_coupling_at_first_order_in_dt():
     assert 1.5 < gaps[0] / gaps[1] < 2.5
 
 
+@pytest.mark.slow
+def test_a_contact_within_the_step_converges_in_dt_where_the_resolved_contact_falls_short():
+    """St 27, axisymmetric, D/dx 12, 8 D cylinder, with the fluid step 8x and
+    16x below the scenes' (cfl 0.0375 and 0.01875: dt = 36 and 18 us). With
+    the contact ended inside the step (``collision = 'within_step'``, t_c_eff
+    = dt/5) and no film on separation (s = 0), the first apex is converged in
+    dt: halving dt moves it by 0.13 % of the measured apex (bound 1 %; the
+    halving before, from cfl 0.075, moved it 1.6 %), and it lies 3.8 % above
+    the measured one (bound 5 %). The default (t_c = 1e-4 s, resolved by about
+    three fluid steps; s = 0.24) at the same dt is 21.7 % low: bound 3x the
+    within-step error, so the comparison that chooses the model for a
+    time-converged run is asserted, not only each figure."""
+    _benchmarks()
+    from benchmarks.rebound_convergence import INSTANT
+
+    def apex_error(model, cfl):
+        r = _case(
+            st=27,
+            geometry="axisymmetric",
+            resolution=12,
+            extra=dict(model, box_width=8.0, cfl=cfl),
+        )
+        assert r["metrics"]["rebounded"]
+        return r["error"]
+
+    e1, e2 = (apex_error(INSTANT, c) for c in (0.0375, 0.01875))
+    assert abs(e2 - e1) < 0.01
+    assert abs(e2) < 0.05
+    assert abs(apex_error({}, 0.0375)) > 3 * abs(e2)
+
+
 def _assert_within_measured_bounds(st, r, bounds):
     from ibmdem_jax.data import measured_rebound
 
