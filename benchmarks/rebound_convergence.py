@@ -1,7 +1,7 @@
 """The Gondret rebounds under time-step and grid refinement.
 
     python benchmarks/run.py rebound_convergence [--quick] [--json FILE]
-        [--parts dt,dx,tc,inside|film|instant|contact]
+        [--parts dt,dx,tc,inside|film|instant|contact|within_m]
 
 A contact lasts t_c = 1e-4 s; the fluid step at the advective Courant number
 ``cfl`` = 0.3 is 172 us (St 27) and 77 us (St 152) at D/dx = 20, so the
@@ -41,11 +41,15 @@ Parts (each scene run in a fresh process, axisymmetric tier, 8 D cylinder,
    St 27, 9.6 and 4.8 us at St 152): whether a time-converged rebound
    depends on t_c itself or on how many fluid steps resolve the contact;
    then the paper's t_c at ``cfl`` 0.009375, and :data:`INSTANT` at ``cfl``
-   0.0375 with the wall's added-mass increment left out (C_M = 1/2).
+   0.0375 with the wall's added-mass increment left out (C_M = 1/2);
+8. ``within_m`` (``--json`` to keep it apart): :data:`INSTANT` at D/dx 20 and
+   ``cfl`` 0.0375 with M = ``within_step`` in :data:`WITHIN_M`: whether the
+   within-step result depends on how short the contact is made.
 
 Results: ``benchmarks/results/rebound_convergence.json`` (parts 1-4),
 ``rebound_convergence_film.json`` (part 5), ``rebound_convergence_instant.json``
-(part 6), ``rebound_convergence_contact.json`` (part 7) and
+(part 6), ``rebound_convergence_contact.json`` (part 7),
+``rebound_convergence_within_m.json`` (part 8) and
 ``rebound_convergence.png`` (apex and second-impact errors against dt).
 """
 
@@ -66,6 +70,8 @@ RESOLVED = dict(ADDED_MASS, added_mass=0.0, lub_separation=0.24)
 ST = (27, 152)
 #: part ``instant``: the contact ends within dt / 5 (``Contact.within_step``), no film on separation
 INSTANT = dict(collision="within_step", within_step=5, lub_separation=0.0)
+#: M of part ``within_m`` (:data:`INSTANT` has 5)
+WITHIN_M = (2, 10)
 #: contact times [s] of part ``contact`` (1e-4 is the paper's)
 CONTACT_TC = (1e-4, 5e-5, 2.5e-5, 1.25e-5)
 #: D/dx of part ``instant``'s grid refinement at cfl 0.0375 (D/dx 20 is in its dt refinement)
@@ -124,6 +130,12 @@ def _jobs(parts: set[str], quick: bool) -> list[tuple[str, int, dict, int]]:
         jobs += [("contact/s0", st, {"cfl": cfl[-1] / 2, "lub_separation": 0.0}, 20) for st in ST]
         no_wall = dict(INSTANT, cfl=0.0375, wall_added_mass=False)
         jobs += [("contact/within_step_no_wall_mass", st, no_wall, 20) for st in ST]
+    if "within_m" in parts:
+        jobs += [
+            ("within_m/s0", st, dict(INSTANT, cfl=0.0375, within_step=m), 20)
+            for m in WITHIN_M
+            for st in ST
+        ]
     if "instant" in parts:
         runs = [(c, 20) for c in cfl] + [(0.0375, r) for r in INSTANT_RES if not quick]
         for c, r in runs:
