@@ -247,10 +247,11 @@ class Contact(eqx.Module):
             J. Fluid Mech. 709; Costa et al. 2015, Phys. Rev. E 92, 053012),
             :meth:`effective_t_c` (static).
         within_step: None, or an integer M >= 1: the contact shortened to
-            ``min(t_c, dt / M)``, so that it ends inside one outer step at any
-            dt and the fluid never resolves it, as it cannot resolve a real
-            elastic contact (Hertz, steel on glass: 32 us for the 6 mm Gondret
-            sphere at 0.52 m/s, 15 us for the 3 mm one at 0.59 m/s),
+            ``min(t_c, dt / M)``, so that it lasts at most 1/M of an outer
+            step at any dt and the fluid never resolves it: the paper's
+            premise, a contact far shorter than a fluid step, kept as dt falls
+            below t_c (for scale, Hertz, steel on glass: 32 us for the 6 mm
+            Gondret sphere at 0.52 m/s, 15 us for the 3 mm one at 0.59 m/s),
             :meth:`effective_t_c` (static; excludes ``collision_steps``).
     """
 
