@@ -227,7 +227,7 @@ def plot_instant(rows: list[dict], path) -> None:
     axes[1].set_title("the same: grid")
     axes[1].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path.with_name("rebound_convergence_instant.png"), dpi=120)
+    fig.savefig(path, dpi=120)
     plt.close(fig)
 
 
@@ -253,7 +253,7 @@ def main(argv=None) -> dict:
     if any(r["series"] in MARKS for r in rows):
         plot(rows, path.with_suffix(".png"))
     if any(r["series"] == "instant/s0" for r in rows):
-        plot_instant(rows, path.with_suffix(".png"))
+        plot_instant(rows, path.with_name("rebound_convergence_instant.png"))
     print(f"wrote {path}")
     return out
 

@@ -302,16 +302,14 @@ class Contact(eqx.Module):
         ln^2 e_max) / t_c_eff^2``, ``gamma_n = -2 m_eff ln(e_max) / t_c_eff``
         (``dem.contact``) keep the dry restitution ``e_max`` at any length."""
         if self.within_step is not None:
-            short = float(dt) / float(self.within_step)
-            if is_concrete(self.t_c):
-                return min(float(self.t_c), short)
-            return jnp.minimum(self.t_c, short)
-        if self.collision_steps is None:
+            bound, pick = float(dt) / float(self.within_step), (min, jnp.minimum)
+        elif self.collision_steps is not None:
+            bound, pick = float(self.collision_steps) * float(dt), (max, jnp.maximum)
+        else:
             return self.t_c
-        stretched = float(self.collision_steps) * float(dt)
-        if is_concrete(self.t_c):
-            return max(float(self.t_c), stretched)
-        return jnp.maximum(self.t_c, stretched)
+        if is_concrete(self.t_c):  # a float at build time, an array leaf under tracing
+            return pick[0](float(self.t_c), bound)
+        return pick[1](self.t_c, bound)
 
     def _check_substeps(self):
         """The DEM substep ``t_c / steps_per_tc`` resolves the spring:
