@@ -47,8 +47,8 @@ parameters e_max = 0.97, t_c = 1e-4 s, eta/R = 4e-4, as the input):
    each count;
 8. ``paper3d`` (not in the default parts; ``--json`` to keep the file): the
    scenes' default on the 3D tier at the paper's D/dx = 20 in an 8 D duct
-   (the axisymmetric tier's confinement), both cases; a St 152 run takes
-   about an hour on 2 cores;
+   (the axisymmetric tier's confinement), both cases; a run takes 21-23
+   minutes alone on 2 cores;
 9. ``timing``: the cost of one coupled step (St 152, axisymmetric D/dx = 20
    and 3D D/dx = 12), both models timed in turns (``time_interleaved``), so
    that the machine's load hits both alike: the speed-up of fewer substeps.

@@ -17,7 +17,8 @@
     python benchmarks/run.py collision_models [--quick] [--json FILE]
     python benchmarks/run.py rebound_convergence [--quick] [--json FILE]
     python benchmarks/run.py lubrication_form [--parts tune,sweep,wide3d] [--json FILE]
-    python benchmarks/run.py reversal_reaction [--quick] [--parts wall,free,shell] [--json FILE]
+    python benchmarks/run.py reversal_reaction [--quick] [--parts wall,free,shell,indicator,
+        approach] [--json FILE]
 
 ``all`` runs the suite (``benchmarks/suite.py``): every benchmark in its own
 process, then one table (``suite.md``), ``suite.json`` and a figure of every

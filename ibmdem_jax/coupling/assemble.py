@@ -42,7 +42,8 @@ from ..dem.pairs import neighbor_list_spec
 from ..dem.space import make_space
 from ..dem.walls import make_walls
 from ..fluid import FluidParams, StaggeredGrid, navier_stokes
-from .models import FreeMotion, PenalisedForcing, PrescribedMotion, ReducedMass
+from .forcing_models import PenalisedForcing
+from .models import FreeMotion, PrescribedMotion, ReducedMass
 from .simulation import Simulation
 from .step import CoupledParams, make_coupled_step
 

@@ -25,9 +25,9 @@ branch in the step. Their fields are static (changing one recompiles).
   :meth:`InertiaModel.check` refuses ratios outside it at build time and
   names the setting that would accept them.
 
-- :class:`ForcingModel`: the weight ``beta`` of the direct forcing
-  ``f = beta (u_p - u~)/dt`` (:mod:`ibmdem_jax.ibm.forcing`):
-  :class:`PaperForcing` (``beta = alpha``) or :class:`PenalisedForcing`.
+- :class:`~.forcing_models.ForcingModel` (:mod:`.forcing_models`, re-exported
+  here): the weight ``beta`` of the direct forcing ``f = beta (u_p - u~)/dt``
+  and the indicator's width (:mod:`ibmdem_jax.ibm.forcing`).
 
 - :class:`Motion`: :class:`FreeMotion` (DEM-integrated) or
   :class:`PrescribedMotion` (particles move at their given velocity).
@@ -44,8 +44,8 @@ import jax
 import numpy as np
 
 from ..core.validate import check_range
-from ..ibm.forcing import PENALTY_C0, penalty_kappa
 from .added_mass import wall_added_mass
+from .forcing_models import FORCING, ForcingModel, PaperForcing, PenalisedForcing, forcing_model
 
 
 def sphere_volume(radius):
@@ -283,33 +283,6 @@ def _interp(table, c):
     return float(np.interp(c, cs, ls))
 
 
-class ForcingModel(eqx.Module):
-    """Direct-forcing weight (abstract): :meth:`kappa` gives the per-particle
-    penalisation numbers, or None for the paper's ``beta = alpha``."""
-
-    @abc.abstractmethod
-    def kappa(self, grid, dt, nu, particles):
-        """(N,) penalisation numbers or None."""
-
-
-class PaperForcing(ForcingModel):
-    """``beta = alpha`` (Izard et al. 2013, sec. 2.1)."""
-
-    def kappa(self, grid, dt, nu, particles):
-        return None
-
-
-class PenalisedForcing(ForcingModel):
-    """``beta = 1 - exp(-kappa alpha/(1 - alpha))`` with
-    ``kappa = dt (nu/h^2 + (|V| + R|Omega|)/h) / c0`` (``ibm.forcing``)."""
-
-    c0: float = eqx.field(static=True, default=PENALTY_C0)
-
-    def kappa(self, grid, dt, nu, particles):
-        p = particles
-        return penalty_kappa(grid, dt, nu, p.vel, p.omega, p.radius, self.c0)
-
-
 class Motion(eqx.Module):
     """How particles move within an outer step (abstract)."""
 
@@ -329,7 +302,6 @@ class PrescribedMotion(Motion):
 
 
 INERTIA = {"implicit": ReducedMass, "explicit": MeasuredInternal}
-FORCING = {"penalised": PenalisedForcing, "paper": PaperForcing}
 
 
 def inertia_model(
@@ -355,13 +327,6 @@ def inertia_model(
         virtual_inertia=float(virtual_inertia),
         wall_added_mass=bool(wall_added_mass),
     )
-
-
-def forcing_model(name: str) -> ForcingModel:
-    """The model for a scene parameter string (``'penalised'`` or ``'paper'``)."""
-    if name not in FORCING:
-        raise ValueError(f"forcing = {name!r}; choose one of {sorted(FORCING)}")
-    return FORCING[name]()
 
 
 __all__ = [

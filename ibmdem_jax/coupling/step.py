@@ -57,16 +57,8 @@ from ..fluid.operators import gradient
 from ..fluid.poisson import HelmholtzSolver
 from ..ibm import hydro_force, window_size
 from ..ibm.forcing import apply_forcing, forcing_weights, particle_windows
-from ..ibm.volume import DEFAULT_WIDTH
-from .models import (
-    ForcingModel,
-    FreeMotion,
-    InertiaModel,
-    Motion,
-    PenalisedForcing,
-    ReducedMass,
-    sphere_volume,
-)
+from .forcing_models import ForcingModel, PenalisedForcing
+from .models import FreeMotion, InertiaModel, Motion, ReducedMass, sphere_volume
 
 #: Smallest rho_p / rho_f of the paper's eq. (3) coupling (module doc);
 #: ``InertiaModel.min_ratio`` gives each model's own limit.
@@ -142,7 +134,7 @@ def make_coupled_step(
     time_scheme: str = "ab2",
     solver: str = "fft",
     body_force: bool = False,
-    width: float = DEFAULT_WIDTH,
+    width: float | None = None,
     pressure_predictor: bool = True,
     implicit_forcing: bool | None = None,
     spectral=None,
@@ -160,12 +152,13 @@ def make_coupled_step(
             :class:`~.models.PrescribedMotion` (no DEM traced).
         inertia: an :class:`~.models.InertiaModel` (module doc; default
             :class:`~.models.ReducedMass`, the paper's eq. (3)).
-        forcing: a :class:`~.models.ForcingModel` (``ibm.forcing``; default
-            :class:`~.models.PenalisedForcing`).
+        forcing: a :class:`~.forcing_models.ForcingModel` (``ibm.forcing``;
+            default :class:`~.forcing_models.PenalisedForcing`).
         dem_effects, space, walls: DEM effects, space and walls (free motion).
         advection_scheme, diffusion, time_scheme, solver, body_force: fluid
             options (see ``navier_stokes``).
-        width: indicator half-width in cells (``ibm.volume``).
+        width: indicator half-width in cells (``ibm.volume``); default the
+            forcing model's ``width``.
         pressure_predictor: compare ``u_p`` with ``u* - dt grad p^n / rho``.
         implicit_forcing: (Crank-Nicolson + AB2 only; default on there) apply
             the forcing in two passes: the first increment ``alpha (u_p - u~)``
@@ -199,6 +192,7 @@ def make_coupled_step(
             raise ValueError(f"{name} = {obj!r}; expected a {cls.__name__} (coupling.models)")
     if int(n_sub) < 1:
         raise ValueError(f"n_sub = {n_sub!r}; allowed integers in [1, inf)")
+    width = forcing.width if width is None else float(width)
     W = window_size(grid, radius_max, width)
     h = min(grid.spacing)
     if 2 * radius_max / h < 4 * width:

@@ -16,6 +16,8 @@ converged limit as dt -> 0. The default here is the exactly integrated
     beta = 1 - exp(-kappa alpha / (1 - alpha)),
     kappa = dt (nu / h^2 + (|V| + R |Omega|) / h) / C0,   C0 = 0.3,
 
+(the speed term weighted by ``a`` = 1, :func:`penalty_kappa`; a sphere at
+rest, as in the calibration below, does not feel ``a``),
 a relaxation at rate ``kappa/dt * alpha/(1 - alpha)`` (infinite inside,
 zero outside, beta -> alpha-like for kappa ~ 1) that is consistent as
 dt -> 0 and, being smooth in alpha, keeps the drag smooth in the particle
@@ -286,12 +288,13 @@ def penalised_weight(alpha, kappa):
 PENALTY_C0 = 0.3
 
 
-def penalty_kappa(grid, dt, nu, vel, omega, radius, c0: float = PENALTY_C0):
-    """(N,) ``kappa = dt (nu/h^2 + (|V| + R |Omega|)/h) / C0`` (module doc)."""
+def penalty_kappa(grid, dt, nu, vel, omega, radius, c0: float = PENALTY_C0, advective: float = 1.0):
+    """(N,) ``kappa = dt (nu/h^2 + a (|V| + R |Omega|)/h) / C0`` (module doc;
+    ``a`` = ``advective``, 1 by default, 0 for a purely viscous rate)."""
     h = min(grid.spacing)
     speed = jnp.sqrt(jnp.sum(vel * vel, -1) + jnp.finfo(vel.dtype).tiny)
     spin = jnp.sqrt(jnp.sum(omega * omega, -1) + jnp.finfo(vel.dtype).tiny) * radius
-    return dt * (nu / h**2 + (speed + spin) / h) / c0
+    return dt * (nu / h**2 + advective * (speed + spin) / h) / c0
 
 
 def hydro_force(i_f, i_t, rho_f, rho_p):

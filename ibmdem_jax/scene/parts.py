@@ -343,7 +343,7 @@ class Numerics(eqx.Module):
         solver: pressure solver, ``'fft'`` or ``'cg'``.
         advection: scheme of the ``advection`` effect, ``'central'`` or ``'van_leer'``.
         inertia: the coupling's inertia model (``coupling.models.InertiaModel``).
-        forcing: the direct-forcing model (``coupling.models.ForcingModel``).
+        forcing: the direct-forcing model (``coupling.forcing_models.ForcingModel``).
     """
 
     dtype: str = eqx.field(static=True, default="float64")

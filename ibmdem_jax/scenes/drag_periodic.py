@@ -34,11 +34,12 @@ import numpy as np
 from ..core.driver import rollout
 from ..core.dtypes import use_dtype
 from ..coupling import CoupledParams, make_coupled_step
-from ..coupling.models import PrescribedMotion, forcing_model
+from ..coupling.models import PrescribedMotion
 from ..dem import DEMParams, make_particles
 from ..fluid import FluidParams, StaggeredGrid
 from ..scene import Domain, Effects, Fluid, Particles, Scene, TimeControl
-from .registry import Param, RunResult, SceneSpec, register
+from .common import forcing_part
+from .registry import FORCING_PARAMS, Param, RunResult, SceneSpec, register
 
 PARAMS = (
     Param("diameter", 1e-3, "m", "sphere diameter D", float, 0.0, None, lo_open=True),
@@ -74,7 +75,7 @@ PARAMS = (
         lo_open=True,
     ),
     Param("advection", False, "-", "include the nonlinear advection term", bool),
-    Param("forcing", "penalised", "-", "IBM forcing weight", str, choices=("penalised", "paper")),
+    *FORCING_PARAMS,
     Param(
         "measure_fraction",
         0.5,
@@ -147,7 +148,7 @@ def run(scene: Scene, p: dict, progress: bool = True) -> RunResult:
         advection_scheme="central" if "advection" in scene.effects else None,
         diffusion="crank_nicolson",
         solver=p["solver"],
-        forcing=forcing_model(p["forcing"]),
+        forcing=forcing_part(p),
     )
     prm = CoupledParams(
         FluidParams(

@@ -78,7 +78,7 @@ from ..scene import (
 )
 from .common import contact_part, numerics_part
 from .inclined_observables import _gravity, _lengths, make_observe, metrics
-from .registry import DTYPE, LUB_FORM, SOLVER, Param, RunResult, SceneSpec, register
+from .registry import DTYPE, FORCING_PARAMS, LUB_FORM, SOLVER, Param, RunResult, SceneSpec, register
 
 PARAMS = (
     Param("n_grains", 250, "-", "mobile grains", int, 1, 100000),
@@ -114,7 +114,7 @@ PARAMS = (
         "inertia", "explicit", "-", "internal-fluid inertia", str, choices=("implicit", "explicit")
     ),
     Param("added_mass", 0.5, "-", "C_M carried through collisions", float, 0.0, 1.0),
-    Param("forcing", "penalised", "-", "IBM forcing weight", str, choices=("penalised", "paper")),
+    *FORCING_PARAMS,
     Param("advection", "central", "-", "advection scheme", str, choices=("central", "van_leer")),
     DTYPE,
     SOLVER,

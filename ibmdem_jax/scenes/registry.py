@@ -231,6 +231,31 @@ class SceneSpec:
 DTYPE = Param(
     "dtype", "float64", "-", "floating-point precision", str, choices=("float32", "float64")
 )
+#: the IBM forcing model's parameters (``coupling.forcing_models.forcing_model``)
+FORCING_PARAMS = (
+    Param("forcing", "penalised", "-", "IBM forcing weight", str, choices=("penalised", "paper")),
+    Param(
+        "indicator_width",
+        1.25,
+        "cells",
+        "IBM indicator half-width w/dx (D/dx >= 4 w/dx)",
+        float,
+        0.25,
+        2.5,
+    ),
+    Param(
+        "penalty_c0", 0.3, "-", "C0 of the penalised forcing's rate", float, 0.0, None, lo_open=True
+    ),
+    Param(
+        "penalty_advective",
+        1.0,
+        "-",
+        "weight a of the speed in the penalised rate (nu/h^2 + a |V|/h) / C0",
+        float,
+        0.0,
+        10.0,
+    ),
+)
 SOLVER = Param("solver", "fft", "-", "pressure solver", str, choices=("fft", "cg"))
 LUB_FORM = Param(
     "lub_form",

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .registry import DTYPE, LUB_FORM, SOLVER, Param
+from .registry import DTYPE, FORCING_PARAMS, LUB_FORM, SOLVER, Param
 
 PARAMS = (
     Param("diameter", 2e-3, "m", "sphere diameter D", float, 0.0, None, lo_open=True),
@@ -71,7 +71,7 @@ PARAMS = (
     Param("steps_per_tc", 20, "-", "DEM substeps per contact time", int, 1, 1000),
     Param("cfl", 0.3, "-", "advective Courant number", float, 0.0, 1.0, lo_open=True),
     Param("diffusion_number", 1.0, "-", "cap on nu dt / dx^2", float, 0.0, 2.0, lo_open=True),
-    Param("forcing", "penalised", "-", "IBM forcing weight", str, choices=("penalised", "paper")),
+    *FORCING_PARAMS,
     Param(
         "inertia",
         "explicit",
@@ -136,6 +136,9 @@ STATIC_KEYS = (
     "dtype",
     "solver",
     "forcing",
+    "indicator_width",
+    "penalty_c0",
+    "penalty_advective",
     "inertia",
     "added_mass",
     "wall_added_mass",

@@ -25,19 +25,22 @@ def _grid(res, dim=3, periodic=True):
 
 @pytest.mark.parametrize("res", [8, 12])
 @pytest.mark.parametrize("component", [None, 0, 2])
-def test_volume_matches_sphere_anywhere_in_cell(res, component):
+@pytest.mark.parametrize("width", [1.25, 0.5])
+def test_volume_matches_sphere_anywhere_in_cell(res, component, width):
     g = _grid(res)
     h = 1.0 / res
-    W = window_size(g, 0.5)
+    W = window_size(g, 0.5, width)
     rng = np.random.default_rng(res)
     vol = (4 / 3) * math.pi * 0.5**3
     errs = []
     for _ in range(6):
         c = jnp.asarray([[1.5, 1.5, 1.5]] + rng.uniform(0, h, (1, 3)))
-        a = volume_field(g, component, c, jnp.asarray([0.5]), W)
+        a = volume_field(g, component, c, jnp.asarray([0.5]), W, width)
         errs.append(abs(float(a.sum()) * h**3 / vol - 1))
     assert max(errs) < 1e-2  # the 1 % acceptance
-    assert max(errs) < 2e-3  # measured ~5e-4: guards the volume-corrected radius
+    # measured ~5e-4 at the default w = 1.25 cells: guards the volume-corrected
+    # radius (at w = 0.5 the midpoint error, growing as (h/w)^2, is 7.3e-3)
+    assert width < 1 or max(errs) < 2e-3
 
 
 def test_disk_area_2d():
