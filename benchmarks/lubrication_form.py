@@ -1,6 +1,6 @@
 """Eq. (6) as written against eq. (6) made continuous at its cut-off, on the Gondret cases.
 
-    python benchmarks/run.py lubrication_form [--parts tune,sweep,wide3d] [--json FILE]
+    python benchmarks/run.py lubrication_form [--parts tune,sweep,wide3d,confinement] [--json FILE]
 
 Eq. (6) of Izard et al. 2013 acts below a gap of R/2 and jumps there from
 6 pi mu R^2 v / (R/2 + eta) to zero, on top of a resolved flow that already
@@ -25,7 +25,11 @@ Parts (each run in a fresh process, ``collision_models.gondret_run``):
 3. ``wide3d``: the 3D tier at D/dx = 16 in an 8 D duct (the axisymmetric
    tier's confinement; ``collision_models`` runs 3D in a 4 D duct), both
    cases, the default and the continuous form with the s chosen in part 1
-   (or ``--separation``, as for part 2).
+   (or ``--separation``, as for part 2);
+4. ``confinement`` (not in the default parts; ``--json`` to keep the file):
+   both forms (s from part 1 or ``--separation``) on both cases on the
+   axisymmetric tier at D/dx = 16 and 20 in cylinders of :data:`WIDTHS` D:
+   how far the 8 D confinement is from an unbounded fluid.
 
 Results: ``benchmarks/results/lubrication_form.json``.
 """
@@ -41,6 +45,8 @@ from benchmarks.common import RESULTS, machine, write_json
 
 #: s scanned with the continuous form (part ``tune``)
 SEPARATION = (0.3, 0.35, 0.4, 0.42, 0.45, 0.5)
+#: cylinder diameters over D of part ``confinement``
+WIDTHS = (8.0, 12.0, 16.0)
 
 
 def continuous(s: float) -> dict:
@@ -93,7 +99,9 @@ def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(prog="run.py lubrication_form", description=desc)
     ap.add_argument("--json", default=str(RESULTS / "lubrication_form.json"))
     ap.add_argument("--parts", default="tune,sweep,wide3d")
-    ap.add_argument("--separation", type=float, default=None, help="s of part wide3d")
+    ap.add_argument(
+        "--separation", type=float, default=None, help="s of parts wide3d and confinement"
+    )
     args = ap.parse_args(argv)
     parts = set(args.parts.split(","))
     out: dict = {"machine": machine(), "started": time.strftime("%Y-%m-%d %H:%M:%S")}
@@ -105,12 +113,21 @@ def main(argv=None) -> dict:
         if s is None:
             raise SystemExit("part sweep needs part tune or --separation")
         out["sweep"] = sweep(s)
+    for part in ("wide3d", "confinement"):
+        if part in parts and s is None:
+            raise SystemExit(f"part {part} needs part tune or --separation")
+    models = (DEFAULT, continuous(s))
     if "wide3d" in parts:
-        if s is None:
-            raise SystemExit("part wide3d needs part tune or --separation")
-        models = (DEFAULT, continuous(s))
         out["wide3d"] = [
             gondret_run(st, m, "3d", 16, width=8.0) for m in models for st in (27, 152)
+        ]
+    if "confinement" in parts:
+        out["confinement"] = [
+            gondret_run(st, m, "axisymmetric", res, width=w)
+            for res in (16, 20)
+            for w in WIDTHS
+            for m in models
+            for st in (27, 152)
         ]
     write_json(out, args.json)
     print(json.dumps({k: v for k, v in out.items() if k != "machine"}, default=str)[:2000])

@@ -16,7 +16,7 @@
     python benchmarks/run.py bounds   [--quick] [--json FILE]
     python benchmarks/run.py collision_models [--quick] [--json FILE]
     python benchmarks/run.py rebound_convergence [--quick] [--json FILE]
-    python benchmarks/run.py lubrication_form [--parts tune,sweep,wide3d] [--json FILE]
+    python benchmarks/run.py lubrication_form [--parts tune,sweep,wide3d,confinement] [--json FILE]
     python benchmarks/run.py reversal_reaction [--quick] [--parts wall,free,shell,indicator,
         approach] [--json FILE]
 
