@@ -44,7 +44,9 @@ parameters e_max = 0.97, t_c = 1e-4 s, eta/R = 4e-4, as the input):
    or the axisymmetric tier at D/dx = 20 (``phase``) with the t_end values of
    :data:`PHASE_T_END`, which change dt by under 0.1 % and so move where the
    contact falls within a fluid step: the spread that the phase leaves on
-   each count;
+   each count (``--width``: the duct's side over D, default the tier's;
+   ``--lub-form`` and ``--separation``: eq. (6)'s form and s, default the
+   scenes');
 8. ``paper3d`` (not in the default parts; ``--json`` to keep the file): the
    scenes' default on the 3D tier at the paper's D/dx = 20 in an 8 D duct
    (the axisymmetric tier's confinement), both cases; a run takes 21-23
@@ -272,6 +274,9 @@ def main(argv=None) -> dict:
     ap.add_argument("--json", default=str(RESULTS / "collision_models.json"))
     ap.add_argument("--parts", default="tune,gondret,sweep,3d,timing")
     ap.add_argument("--stretched", default=None, help="N_c,C_M (instead of tuning)")
+    ap.add_argument("--width", type=float, default=None, help="duct side / D (phase parts)")
+    ap.add_argument("--lub-form", default="paper", help="eq. (6)'s form (phase parts)")
+    ap.add_argument("--separation", type=float, default=0.24, help="s (phase parts)")
     args = ap.parse_args(argv)
     parts = set(args.parts.split(","))
     out: dict = {"machine": machine(), "started": time.strftime("%Y-%m-%d %H:%M:%S")}
@@ -300,10 +305,11 @@ def main(argv=None) -> dict:
             out["wall_sweep"] = sweep(WALL, 12)
     if "separation" in parts:
         out["separation"] = separation(args.quick)
+    phase_model = dict(walled(args.separation), lub_form=args.lub_form)
     for part, geometry, res in (("phase3d", "3d", 16), ("phase", "axisymmetric", 20)):
         if part in parts:
             out[part] = [
-                gondret_run(st, walled(0.24), geometry, res, t_end=t)
+                gondret_run(st, phase_model, geometry, res, t_end=t, width=args.width)
                 for st, ends in PHASE_T_END.items()
                 for t in ends
             ]
