@@ -1,7 +1,7 @@
 """The fluid's reaction to the rebound's velocity reversal, under grid refinement.
 
-    python benchmarks/run.py reversal_reaction [--quick] [--parts wall,free,shell,indicator]
-        [--json FILE]
+    python benchmarks/run.py reversal_reaction [--quick] [--parts wall,free,shell,indicator,
+        approach] [--json FILE]
 
 The contact (t_c = 1e-4 s) reverses the sphere within about one fluid step.
 The DEM carries the potential-flow added mass ``C_perp rho_f V`` through it

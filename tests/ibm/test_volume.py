@@ -37,10 +37,12 @@ def test_volume_matches_sphere_anywhere_in_cell(res, component, width):
         c = jnp.asarray([[1.5, 1.5, 1.5]] + rng.uniform(0, h, (1, 3)))
         a = volume_field(g, component, c, jnp.asarray([0.5]), W, width)
         errs.append(abs(float(a.sum()) * h**3 / vol - 1))
-    assert max(errs) < 1e-2  # the 1 % acceptance
-    # measured ~5e-4 at the default w = 1.25 cells: guards the volume-corrected
-    # radius (at w = 0.5 the midpoint error, growing as (h/w)^2, is 7.3e-3)
-    assert width < 1 or max(errs) < 2e-3
+    # the 1 % acceptance at every width; at the default w = 1.25 cells also a
+    # regression guard on the volume-corrected radius (measured max 8.3e-4).
+    # At w = 0.5 the midpoint error grows as (h/w)^2 (measured max 9.0e-3),
+    # so there the acceptance is the bound.
+    bound = 2e-3 if width == 1.25 else 1e-2
+    assert max(errs) < bound, (width, errs)
 
 
 def test_disk_area_2d():
